@@ -1,0 +1,10 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+
+/// \file
+/// Umbrella header: every area of cmoe.
+
+#include "cmoe/core.hpp"
+#include "cmoe/io.hpp"
+#include "cmoe/nn.hpp"
+#include "cmoe/version.hpp"

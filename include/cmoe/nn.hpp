@@ -1,0 +1,18 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+
+/// \file
+/// nn/: layers, activations, softmax, L2 normalisation, the diagonal Gaussian, Adam, gradient
+/// clipping, the empirical normaliser and the tensor views they share.
+
+#include "cmoe/core.hpp"
+#include "cmoe/nn/activation.hpp"
+#include "cmoe/nn/adam.hpp"
+#include "cmoe/nn/gaussian.hpp"
+#include "cmoe/nn/grad_clip.hpp"
+#include "cmoe/nn/linear.hpp"
+#include "cmoe/nn/mlp.hpp"
+#include "cmoe/nn/normalize.hpp"
+#include "cmoe/nn/normalizer.hpp"
+#include "cmoe/nn/parameters.hpp"
+#include "cmoe/nn/softmax.hpp"

@@ -1,0 +1,75 @@
+# SPDX-License-Identifier: BSD-3-Clause
+find_package(doctest REQUIRED)
+include(doctest)
+
+set(CMOE_TEST_TMP_DIR ${CMAKE_CURRENT_BINARY_DIR}/tmp)
+file(MAKE_DIRECTORY ${CMOE_TEST_TMP_DIR})
+
+# ---- the unit tests: one file per public header, mirroring include/cmoe/ ----
+add_executable(cmoe_tests
+  main.cpp
+  support/alloc_counter.cpp
+  core/rng.cpp
+  core/status.cpp
+  core/version.cpp
+  nn/activation.cpp
+  nn/adam.cpp
+  nn/gaussian.cpp
+  nn/grad_clip.cpp
+  nn/linear.cpp
+  nn/mlp.cpp
+  nn/normalize.cpp
+  nn/normalizer.cpp
+  nn/parameters.cpp
+  io/model_file.cpp
+  realtime/alloc.cpp)
+target_link_libraries(cmoe_tests PRIVATE cmoe::cmoe cmoe_dev_options doctest::doctest)
+target_compile_definitions(cmoe_tests PRIVATE
+  CMOE_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden"
+  CMOE_TEST_TMP_DIR="${CMOE_TEST_TMP_DIR}"
+  CMOE_PROJECT_VERSION="${PROJECT_VERSION}")
+if(CMOE_SANITIZE)
+  # sanitizers intercept malloc themselves; the counting replacement is left out there
+  target_compile_definitions(cmoe_tests PRIVATE CMOE_NO_ALLOC_COUNTER)
+endif()
+doctest_discover_tests(cmoe_tests)
+
+# ---- Eigen's own allocation guard on the real-time paths ----
+add_executable(cmoe_tests_no_malloc realtime/no_malloc.cpp)
+target_link_libraries(cmoe_tests_no_malloc PRIVATE cmoe::cmoe cmoe_dev_options doctest::doctest)
+target_compile_definitions(cmoe_tests_no_malloc PRIVATE EIGEN_RUNTIME_NO_MALLOC)
+add_test(NAME no_malloc COMMAND cmoe_tests_no_malloc)
+
+# ---- every public header compiles on its own ----
+file(GLOB_RECURSE CMOE_PUBLIC_HEADERS RELATIVE ${PROJECT_SOURCE_DIR}/include
+     CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/include/cmoe/*.hpp)
+set(CMOE_HEADER_SOURCES "")
+foreach(header IN LISTS CMOE_PUBLIC_HEADERS)
+  string(MAKE_C_IDENTIFIER ${header} id)
+  set(src ${CMAKE_CURRENT_BINARY_DIR}/headers/${id}.cpp)
+  set(content "#include <${header}>\n#include <${header}>  // include guard\n")
+  if(EXISTS ${src})
+    file(READ ${src} old)
+  else()
+    set(old "")
+  endif()
+  if(NOT old STREQUAL content)
+    file(WRITE ${src} "${content}")
+  endif()
+  list(APPEND CMOE_HEADER_SOURCES ${src})
+endforeach()
+# part of the default build: a header that misses an include fails the build itself
+add_library(cmoe_header_check OBJECT ${CMOE_HEADER_SOURCES})
+target_link_libraries(cmoe_header_check PRIVATE cmoe::cmoe cmoe_dev_options)
+
+# ---- a consumer project builds against cmoe both ways ----
+foreach(mode find_package add_subdirectory)
+  add_test(NAME consumer_${mode}
+    COMMAND ${CMAKE_COMMAND}
+      -DMODE=${mode}
+      -DCMOE_SOURCE=${PROJECT_SOURCE_DIR}
+      -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer_${mode}
+      -DCXX=${CMAKE_CXX_COMPILER}
+      -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/run_consumer.cmake)
+  set_tests_properties(consumer_${mode} PROPERTIES LABELS packaging)
+endforeach()

@@ -1,0 +1,72 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Zero heap allocations on the batch-1 inference path, counted at the malloc level.
+#include "cmoe/nn.hpp"
+
+#include "../support/alloc_counter.hpp"
+
+#include <doctest/doctest.h>
+
+#include <vector>
+
+using namespace cmoe;
+using namespace cmoe::test;
+
+TEST_CASE("the allocation counter sees allocations (so a zero below means something)") {
+  if (!alloc_counting_available()) {
+    MESSAGE("allocation counting unavailable in this build (sanitizer); skipped");
+    return;
+  }
+  AllocationWindow w;
+  std::vector<float>* v = new std::vector<float>(1000);
+  Matrix<float>* m = new Matrix<float>(50, 50);
+  const long n = w.count();
+  delete v;
+  delete m;
+  CHECK(n >= 3);
+}
+
+TEST_CASE("batch-1 inference allocates nothing") {
+  if (!alloc_counting_available()) {
+    MESSAGE("allocation counting unavailable in this build (sanitizer); skipped");
+    return;
+  }
+  Rng rng(1);
+  // an official-size expert actor and a state encoder with ELU after its last layer
+  const Mlp<float> actor = make_mlp<float>({157, 512, 256, 128, 12}, Activation::ELU, rng);
+  const Mlp<float> encoder =
+      make_mlp<float>({450, 128, 64, 32}, Activation::ELU, rng, Activation::ELU);
+  auto ws_a = make_workspace(actor, 1);
+  auto ws_e = make_workspace(encoder, 1);
+  Vector<float> x(157), xe(450), logits(5), probs(5), z(16), zn(16), lp(1), sigma(12), act(12);
+  fill_normal(rng, x);
+  fill_normal(rng, xe);
+  fill_normal(rng, logits);
+  fill_normal(rng, z);
+  sigma.setOnes();
+  const Linear<float> lin = [&] {
+    Linear<float> l(157, 128);
+    init_default(l, rng);
+    return l;
+  }();
+  Vector<float> ylin(128);
+  EmpiricalNormalizer<float> nz(157);
+
+  long count = 0;
+  {
+    AllocationWindow w;
+    for (int i = 0; i < 10; ++i) {
+      auto y = forward(actor, ws_a, x);
+      act = y;
+      forward(encoder, ws_e, xe);
+      forward(lin, x, ylin);
+      softmax<float>(logits, probs);
+      log_softmax<float>(logits, probs);
+      l2_normalize<float>(z, zn);
+      gaussian_log_prob<float>(act, sigma, act, lp);
+      normalize(nz, x, x);
+    }
+    count = w.count();
+  }
+  CHECK(count == 0);
+  CHECK(act.allFinite());
+}

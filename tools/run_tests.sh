@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: BSD-3-Clause
+# Sets up what is missing and runs the whole test suite, twice:
+#   1. g++, Release, warnings as errors
+#   2. clang++, AddressSanitizer + UndefinedBehaviorSanitizer, assertions on, warnings as errors
+#
+#   bash tools/run_tests.sh           both builds
+#   bash tools/run_tests.sh --quick   the g++ build only
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+quick=0
+[ "${1:-}" = "--quick" ] && quick=1
+
+bash tools/setup_deps.sh test
+jobs=$(nproc 2>/dev/null || echo 2)
+
+echo "== g++ release build =="
+cmake -S . -B build/release -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=g++ \
+  -DCMOE_WERROR=ON >/dev/null
+cmake --build build/release -j"$jobs"
+(cd build/release && ctest -j"$jobs" --output-on-failure)
+
+if [ "$quick" -eq 0 ]; then
+  echo "== clang++ AddressSanitizer + UndefinedBehaviorSanitizer build =="
+  cmake -S . -B build/asan -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-g -O1" \
+    -DCMAKE_CXX_COMPILER=clang++ -DCMOE_SANITIZE=address,undefined -DCMOE_WERROR=ON \
+    -DCMOE_BUILD_BENCH=OFF -DCMOE_BUILD_EXAMPLES=OFF -DCMOE_BUILD_TOOLS=OFF >/dev/null
+  cmake --build build/asan -j"$jobs"
+  (cd build/asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
+    ctest -j"$jobs" --output-on-failure)
+fi
+echo "all tests passed"
