@@ -73,3 +73,9 @@ foreach(mode find_package add_subdirectory)
       -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/run_consumer.cmake)
   set_tests_properties(consumer_${mode} PROPERTIES LABELS packaging)
 endforeach()
+
+# ---- the library builds and works with exceptions and RTTI off ----
+add_executable(cmoe_tests_no_exceptions realtime/no_exceptions.cpp)
+target_link_libraries(cmoe_tests_no_exceptions PRIVATE cmoe::cmoe cmoe_dev_options)
+target_compile_options(cmoe_tests_no_exceptions PRIVATE -fno-exceptions -fno-rtti)
+add_test(NAME no_exceptions COMMAND cmoe_tests_no_exceptions)

@@ -159,6 +159,14 @@ class BoundedDomSax {
   std::size_t position_ = 0;
 };
 
+// An error about a whole file (no JSON path).
+inline Error file_error(const std::string& file, ErrorCode code, std::string expected,
+                        std::string found, std::string detail) {
+  Error e = make_error(code, {}, std::move(expected), std::move(found), std::move(detail));
+  e.file = file;
+  return e;
+}
+
 inline bool is_json_space(std::uint8_t c) {
   return c == ' ' || c == '\t' || c == '\n' || c == '\r';
 }
@@ -172,9 +180,7 @@ inline Result<Json> parse_document(const std::uint8_t* data, std::size_t size,
                                    const std::string& name, const LoadOptions& opt = {}) {
   auto fail = [&name](ErrorCode code, std::string expected, std::string found,
                       std::string detail = {}) {
-    Error e = make_error(code, {}, std::move(expected), std::move(found), std::move(detail));
-    e.file = name;
-    return e;
+    return detail::file_error(name, code, std::move(expected), std::move(found), std::move(detail));
   };
   if (size > opt.max_file_bytes)
     return fail(ErrorCode::TooLarge, "at most " + std::to_string(opt.max_file_bytes) + " bytes",
@@ -212,9 +218,7 @@ inline Result<Json> parse_document(const std::uint8_t* data, std::size_t size,
 inline Result<Json> read_document(const std::string& path, const LoadOptions& opt = {}) {
   auto fail = [&path](ErrorCode code, std::string expected, std::string found,
                       std::string detail = {}) {
-    Error e = make_error(code, {}, std::move(expected), std::move(found), std::move(detail));
-    e.file = path;
-    return e;
+    return detail::file_error(path, code, std::move(expected), std::move(found), std::move(detail));
   };
   std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) return fail(ErrorCode::Io, {}, {}, std::strerror(errno));

@@ -104,4 +104,14 @@ inline Result<bool> read_bool(const Json& j, const std::string& path) {
   return j.get<bool>();
 }
 
+/// The member `key` of `j`, read with `read` (one of the readers above) at its own path; a
+/// MissingField error when absent. `read_field(j, path, "eps", read_number, 0.0, 1.0)`.
+template <class Reader, class... Args>
+auto read_field(const Json& j, const std::string& path, const std::string& key, Reader&& read,
+                Args&&... args) -> decltype(read(j, path, std::forward<Args>(args)...)) {
+  auto f = require_field(j, path, key);
+  if (!f) return f.error();
+  return read(*f.value(), child_path(path, key), std::forward<Args>(args)...);
+}
+
 }  // namespace cmoe::io

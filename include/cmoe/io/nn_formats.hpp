@@ -78,13 +78,9 @@ Result<Mlp<S>> read_mlp_config(const Json& j, const std::string& path, const Loa
                         "at most " + std::to_string(opt.max_elements) + " parameters",
                         "more than that");
   }
-  auto hidden_field = require_field(j, path, "hidden_activation");
-  if (!hidden_field) return hidden_field.error();
-  auto hidden = read_activation(*hidden_field.value(), child_path(path, "hidden_activation"));
+  auto hidden = read_field(j, path, "hidden_activation", read_activation);
   if (!hidden) return hidden.error();
-  auto output_field = require_field(j, path, "output_activation");
-  if (!output_field) return output_field.error();
-  auto output = read_activation(*output_field.value(), child_path(path, "output_activation"));
+  auto output = read_field(j, path, "output_activation", read_activation);
   if (!output) return output.error();
   return Mlp<S>(dims, hidden.value(), output.value());
 }
@@ -111,15 +107,11 @@ struct ModelFormat<Linear<S>> {
   static Result<Linear<S>> from_config(const Json& j, const std::string& path,
                                        const LoadOptions& opt) {
     if (Status s = check_keys(j, path, {"n_in", "n_out"}); !s) return s.error();
-    std::int64_t n[2] = {};
-    const char* names[2] = {"n_in", "n_out"};
-    for (int i = 0; i < 2; ++i) {
-      auto f = require_field(j, path, names[i]);
-      if (!f) return f.error();
-      auto v = read_int(*f.value(), child_path(path, names[i]), 1, opt.max_dim);
-      if (!v) return v.error();
-      n[i] = v.value();
-    }
+    auto n_in = read_field(j, path, "n_in", read_int, 1, opt.max_dim);
+    if (!n_in) return n_in.error();
+    auto n_out = read_field(j, path, "n_out", read_int, 1, opt.max_dim);
+    if (!n_out) return n_out.error();
+    const std::int64_t n[2] = {n_in.value(), n_out.value()};
     if ((n[0] + 1) * n[1] > opt.max_elements)
       return make_error(ErrorCode::TooLarge, path,
                         "at most " + std::to_string(opt.max_elements) + " parameters",
@@ -142,21 +134,13 @@ struct ModelFormat<EmpiricalNormalizer<S>> {
   static Result<EmpiricalNormalizer<S>> from_config(const Json& j, const std::string& path,
                                                     const LoadOptions& opt) {
     if (Status s = check_keys(j, path, {"size", "eps", "until", "count"}); !s) return s.error();
-    auto fs = require_field(j, path, "size");
-    if (!fs) return fs.error();
-    auto size = read_int(*fs.value(), child_path(path, "size"), 1, opt.max_dim);
+    auto size = read_field(j, path, "size", read_int, 1, opt.max_dim);
     if (!size) return size.error();
-    auto fe = require_field(j, path, "eps");
-    if (!fe) return fe.error();
-    auto eps = read_number(*fe.value(), child_path(path, "eps"), 0.0, 1e6);
+    auto eps = read_field(j, path, "eps", read_number, 0.0, 1e6);
     if (!eps) return eps.error();
-    auto fu = require_field(j, path, "until");
-    if (!fu) return fu.error();
-    auto until = read_int(*fu.value(), child_path(path, "until"), -1, INT64_MAX);
+    auto until = read_field(j, path, "until", read_int, -1, INT64_MAX);
     if (!until) return until.error();
-    auto fc = require_field(j, path, "count");
-    if (!fc) return fc.error();
-    auto count = read_int(*fc.value(), child_path(path, "count"), 0, INT64_MAX);
+    auto count = read_field(j, path, "count", read_int, 0, INT64_MAX);
     if (!count) return count.error();
     EmpiricalNormalizer<S> nz(static_cast<Index>(size.value()), eps.value(), until.value());
     nz.count = count.value();
