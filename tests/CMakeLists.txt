@@ -5,6 +5,15 @@ include(doctest)
 set(CMOE_TEST_TMP_DIR ${CMAKE_CURRENT_BINARY_DIR}/tmp)
 file(MAKE_DIRECTORY ${CMOE_TEST_TMP_DIR})
 
+# CTest discovery splits test names on ';' and groups on '[' ']': keep them out of names
+file(GLOB_RECURSE CMOE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+foreach(f IN LISTS CMOE_TEST_SOURCES)
+  file(STRINGS ${f} bad_names REGEX "TEST_CASE[A-Z_]*\\(\"[^\"]*(;|\\[|\\])")
+  if(bad_names)
+    message(FATAL_ERROR "${f}: a test name holds ';', '[' or ']': ${bad_names}")
+  endif()
+endforeach()
+
 # ---- the unit tests: one file per public header, mirroring include/cmoe/ ----
 add_executable(cmoe_tests
   main.cpp
@@ -21,13 +30,25 @@ add_executable(cmoe_tests
   nn/normalize.cpp
   nn/normalizer.cpp
   nn/parameters.cpp
+  estimators/state_estimator.cpp
+  estimators/terrain_estimator.cpp
+  moe/gate.cpp
+  moe/mixture.cpp
+  policy/actor_critic.cpp
+  policy/observation.cpp
   io/model_file.cpp
-  realtime/alloc.cpp)
+  io/policy_formats.cpp
+  realtime/alloc.cpp
+  tools/cmoe_run.cpp)
 target_link_libraries(cmoe_tests PRIVATE cmoe::cmoe cmoe_dev_options doctest::doctest)
 target_compile_definitions(cmoe_tests PRIVATE
   CMOE_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden"
   CMOE_TEST_TMP_DIR="${CMOE_TEST_TMP_DIR}"
   CMOE_PROJECT_VERSION="${PROJECT_VERSION}")
+if(TARGET cmoe_run)
+  target_compile_definitions(cmoe_tests PRIVATE CMOE_RUN_PATH="$<TARGET_FILE:cmoe_run>")
+  add_dependencies(cmoe_tests cmoe_run)
+endif()
 if(CMOE_SANITIZE)
   # sanitizers intercept malloc themselves; the counting replacement is left out there
   target_compile_definitions(cmoe_tests PRIVATE CMOE_NO_ALLOC_COUNTER)
@@ -79,3 +100,12 @@ add_executable(cmoe_tests_no_exceptions realtime/no_exceptions.cpp)
 target_link_libraries(cmoe_tests_no_exceptions PRIVATE cmoe::cmoe cmoe_dev_options)
 target_compile_options(cmoe_tests_no_exceptions PRIVATE -fno-exceptions -fno-rtti)
 add_test(NAME no_exceptions COMMAND cmoe_tests_no_exceptions)
+
+# ---- the Python tools (exporter, twin, file codec, fixture reproducibility) ----
+find_program(CMOE_SYSTEM_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(CMOE_SYSTEM_PYTHON)
+  add_test(NAME python_tools
+           COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/python/test_tools.py)
+  # 77: torch is not importable, the test is skipped
+  set_tests_properties(python_tools PROPERTIES SKIP_RETURN_CODE 77)
+endif()

@@ -1,3 +1,5 @@
 # SPDX-License-Identifier: BSD-3-Clause
-add_executable(cmoe_inspect cmoe_inspect.cpp)
-target_link_libraries(cmoe_inspect PRIVATE cmoe::cmoe cmoe_dev_options)
+foreach(tool cmoe_inspect cmoe_run)
+  add_executable(${tool} ${tool}.cpp)
+  target_link_libraries(${tool} PRIVATE cmoe::cmoe cmoe_dev_options)
+endforeach()

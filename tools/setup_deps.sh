@@ -3,7 +3,7 @@
 # Installs the Debian/Ubuntu packages a task needs, or says exactly what to install.
 #
 #   tools/setup_deps.sh build    compiler, CMake, Eigen, nlohmann-json, doctest
-#   tools/setup_deps.sh test     build + clang (the sanitizer build)
+#   tools/setup_deps.sh test     build + clang (the sanitizer build) + python (the tools' tests)
 #   tools/setup_deps.sh python   PyTorch and NumPy for the fixture generators in tools/golden/
 #
 # As root it runs apt-get; otherwise it prints the apt-get line and exits 1 when something is
@@ -14,7 +14,8 @@ want=()
 for group in "$@"; do
   case "$group" in
     build) want+=(cmake make g++ libeigen3-dev nlohmann-json3-dev doctest-dev) ;;
-    test) want+=(cmake make g++ libeigen3-dev nlohmann-json3-dev doctest-dev clang) ;;
+    test) want+=(cmake make g++ libeigen3-dev nlohmann-json3-dev doctest-dev clang python3-torch
+                 python3-numpy) ;;
     python) want+=(python3-torch python3-numpy) ;;
     *) echo "setup_deps.sh: unknown group '$group' (build, test, python)" >&2; exit 2 ;;
   esac

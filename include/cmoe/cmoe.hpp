@@ -5,6 +5,9 @@
 /// Umbrella header: every area of cmoe.
 
 #include "cmoe/core.hpp"
+#include "cmoe/estimators.hpp"
 #include "cmoe/io.hpp"
+#include "cmoe/moe.hpp"
 #include "cmoe/nn.hpp"
+#include "cmoe/policy.hpp"
 #include "cmoe/version.hpp"

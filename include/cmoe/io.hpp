@@ -9,4 +9,5 @@
 #include "cmoe/io/fields.hpp"
 #include "cmoe/io/model_file.hpp"
 #include "cmoe/io/nn_formats.hpp"
+#include "cmoe/io/policy_formats.hpp"
 #include "cmoe/io/tensor.hpp"

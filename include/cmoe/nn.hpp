@@ -12,6 +12,7 @@
 #include "cmoe/nn/grad_clip.hpp"
 #include "cmoe/nn/linear.hpp"
 #include "cmoe/nn/mlp.hpp"
+#include "cmoe/nn/mse.hpp"
 #include "cmoe/nn/normalize.hpp"
 #include "cmoe/nn/normalizer.hpp"
 #include "cmoe/nn/parameters.hpp"

@@ -70,3 +70,29 @@ TEST_CASE("batch-1 inference allocates nothing") {
   CHECK(count == 0);
   CHECK(act.allFinite());
 }
+
+#include "cmoe/policy/actor_critic.hpp"
+
+TEST_CASE("the official CMoE batch-1 policy step allocates nothing") {
+  if (!alloc_counting_available()) {
+    MESSAGE("allocation counting unavailable in this build (sanitizer); skipped");
+    return;
+  }
+  Rng rng(3);
+  for (PolicyVariant v : {PolicyVariant::CMoE, PolicyVariant::VanillaMoE, PolicyVariant::Base}) {
+    INFO("variant " << std::string(to_string(v)));
+    const ActorCritic<float> m = make_actor_critic<float>(official_config(v), rng);
+    auto ws = make_workspace(m, 1, WorkspaceKind::Inference);
+    Vector<float> obs(527), out(12);
+    fill_normal(rng, obs);
+    long count = 0;
+    {
+      AllocationWindow w;
+      for (int i = 0; i < 5; ++i) out = act(m, ws, obs);
+      out = act(m, ws, obs, ExpertAblation{1, true});
+      count = w.count();
+    }
+    CHECK(count == 0);
+    CHECK(out.allFinite());
+  }
+}

@@ -28,7 +28,7 @@ int main() {
   auto bytes = cmoe::io::encode_model(m, cmoe::io::Encoding::MessagePack);
   check(bytes.ok(), "encode");
   auto back = cmoe::io::load_model_from_memory<cmoe::Mlp<float>>(bytes.value().data(),
-                                                                bytes.value().size());
+                                                                 bytes.value().size());
   check(back.ok(), "load");
   auto ws2 = cmoe::make_workspace(back.value(), 1);
   check(cmoe::Vector<float>(cmoe::forward(back.value(), ws2, x)) == y, "same outputs");

@@ -10,6 +10,7 @@
 #include <doctest/doctest.h>
 
 #include "cmoe/nn.hpp"
+#include "cmoe/policy/actor_critic.hpp"
 
 using namespace cmoe;
 
@@ -49,4 +50,17 @@ TEST_CASE("the guard itself works: a forbidden allocation is detected") {
     CHECK_FALSE(Eigen::internal::is_malloc_allowed());
   }
   CHECK(Eigen::internal::is_malloc_allowed());
+}
+
+TEST_CASE("the official CMoE batch-1 policy step does not touch Eigen's heap") {
+  Rng rng(4);
+  const ActorCritic<float> m = make_actor_critic<float>(official_config(), rng);
+  auto ws = make_workspace(m, 1, WorkspaceKind::Inference);
+  Vector<float> obs(527), out(12);
+  fill_normal(rng, obs);
+  {
+    NoMalloc guard;
+    for (int i = 0; i < 3; ++i) out = act(m, ws, obs);
+  }
+  CHECK(out.allFinite());
 }

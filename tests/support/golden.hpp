@@ -36,7 +36,9 @@ inline const Json& golden(const std::string& file) {
   return cache[file] = Json::parse(in);
 }
 
-inline std::vector<Index> shape_of(const Json& t) { return t.at("shape").get<std::vector<Index>>(); }
+inline std::vector<Index> shape_of(const Json& t) {
+  return t.at("shape").get<std::vector<Index>>();
+}
 
 template <class S>
 Matrix<S> as_matrix(const Json& t) {
@@ -46,7 +48,8 @@ Matrix<S> as_matrix(const Json& t) {
   const Index c = shape.size() < 2 ? 1 : shape[1];
   Matrix<S> m(r, c);
   for (Index i = 0; i < r; ++i)
-    for (Index j = 0; j < c; ++j) m(i, j) = static_cast<S>(data.at(static_cast<std::size_t>(i * c + j)).get<double>());
+    for (Index j = 0; j < c; ++j)
+      m(i, j) = static_cast<S>(data.at(static_cast<std::size_t>(i * c + j)).get<double>());
   return m;
 }
 
@@ -58,7 +61,8 @@ Matrix<S> as_batch(const Json& t) {
   const Index n = shape.size() < 2 ? 1 : shape[1];
   Matrix<S> m(n, B);
   for (Index j = 0; j < B; ++j)
-    for (Index i = 0; i < n; ++i) m(i, j) = static_cast<S>(data.at(static_cast<std::size_t>(j * n + i)).get<double>());
+    for (Index i = 0; i < n; ++i)
+      m(i, j) = static_cast<S>(data.at(static_cast<std::size_t>(j * n + i)).get<double>());
   return m;
 }
 
@@ -66,7 +70,8 @@ template <class S>
 Vector<S> as_vector(const Json& t) {
   const auto& data = t.at("data");
   Vector<S> v(static_cast<Index>(data.size()));
-  for (Index i = 0; i < v.size(); ++i) v(i) = static_cast<S>(data.at(static_cast<std::size_t>(i)).get<double>());
+  for (Index i = 0; i < v.size(); ++i)
+    v(i) = static_cast<S>(data.at(static_cast<std::size_t>(i)).get<double>());
   return v;
 }
 

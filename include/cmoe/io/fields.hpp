@@ -7,6 +7,7 @@
 /// was found.
 
 #include "cmoe/core/status.hpp"
+#include "cmoe/core/types.hpp"
 #include "cmoe/io/document.hpp"
 
 #include <cmath>             // isfinite
@@ -102,6 +103,24 @@ inline Result<std::string> read_string(const Json& j, const std::string& path) {
 inline Result<bool> read_bool(const Json& j, const std::string& path) {
   if (!j.is_boolean()) return make_error(ErrorCode::WrongType, path, "true or false", describe(j));
   return j.get<bool>();
+}
+
+/// An array of [min_len, max_len] integers, each in [lo, hi].
+inline Result<std::vector<Index>> read_index_list(const Json& j, const std::string& path,
+                                                  std::size_t min_len, std::size_t max_len,
+                                                  std::int64_t lo, std::int64_t hi) {
+  if (!j.is_array() || j.size() < min_len || j.size() > max_len)
+    return make_error(
+        ErrorCode::WrongType, path,
+        "an array of " + std::to_string(min_len) + " to " + std::to_string(max_len) + " integers",
+        describe(j));
+  std::vector<Index> out;
+  for (std::size_t k = 0; k < j.size(); ++k) {
+    auto v = read_int(j[k], child_path(path, k), lo, hi);
+    if (!v) return v.error();
+    out.push_back(static_cast<Index>(v.value()));
+  }
+  return out;
 }
 
 /// The member `key` of `j`, read with `read` (one of the readers above) at its own path; a

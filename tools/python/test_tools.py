@@ -1,0 +1,133 @@
+#!/usr/bin/python3
+# SPDX-License-Identifier: BSD-3-Clause
+"""Tests of the Python tools: the cmoe file codec, the checkpoint exporter and the fixture
+generators (the committed fixtures must be what the generators produce).
+
+    /usr/bin/python3 tools/python/test_tools.py
+
+Exit status 77 when torch is not importable (CTest counts that as skipped).
+"""
+import contextlib
+import io
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import unittest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.normpath(os.path.join(HERE, "..", ".."))
+sys.path.insert(0, HERE)
+sys.path.insert(0, os.path.join(ROOT, "tools"))
+
+try:
+    import torch
+except ImportError:
+    print("torch is not importable by %s; skipped" % sys.executable)
+    sys.exit(77)
+
+import cmoe_file  # noqa: E402
+import cmoe_twin  # noqa: E402
+import export_checkpoint  # noqa: E402
+
+
+class MsgpackCodec(unittest.TestCase):
+    def test_round_trip(self):
+        doc = {"a": [1, -1, -33, 200, 70000, 2 ** 40, -2 ** 40, 0.5, -1e300, True, False, None],
+               "s" * 40: "x" * 300, "b": bytes(range(256)) * 300, "nested": {str(i): [i] * 20 for i in range(20)}}
+        self.assertEqual(cmoe_file.msgpack_loads(cmoe_file.msgpack_dumps(doc)), doc)
+
+    def test_truncated_is_an_error(self):
+        data = cmoe_file.msgpack_dumps({"k": bytes(100)})
+        with self.assertRaises(ValueError):
+            cmoe_file.msgpack_loads(data[:-10])
+
+
+class Exporter(unittest.TestCase):
+    def checkpoint(self, d, sd, name="model_3.pt"):
+        path = os.path.join(d, name)
+        torch.save({"model_state_dict": sd, "iter": 3}, path)
+        return path
+
+    def test_variants_export_and_round_trip(self):
+        counts = {"cmoe": 2566571, "vanilla_moe": 2449374, "base": 2542998}
+        with tempfile.TemporaryDirectory() as d:
+            for variant, count in counts.items():
+                model = cmoe_twin.ActorCritic(cmoe_twin.official_config(variant))
+                sd = model.state_dict()
+                self.assertEqual(sum(t.numel() for t in sd.values()), count)
+                for ext in (".cmoe", ".json"):
+                    out = os.path.join(d, variant + ext)
+                    config = export_checkpoint.export(self.checkpoint(d, sd), out)
+                    self.assertEqual(config["variant"], variant)
+                    kind, cfg, meta, tensors = cmoe_file.read_model(out)
+                    self.assertEqual(kind, "cmoe_actor_critic")
+                    self.assertEqual(meta["iteration"], 3)
+                    self.assertEqual(list(tensors), list(sd))
+                    for k in sd:
+                        self.assertTrue(torch.equal(tensors[k], sd[k]), k)
+                    if ext == ".json":
+                        break
+
+    def test_refusals_name_the_keys(self):
+        model = cmoe_twin.ActorCritic(cmoe_twin.official_config("cmoe"))
+        sd = dict(model.state_dict())
+        sd["experts.1.critic.2.weight"] = torch.zeros(5, 5)
+        del sd["terrain_projector.4.bias"]
+        sd["contrastive_head.weight"] = torch.zeros(2)
+        sd["std"] = sd["std"].clone()
+        sd["std"][0] = float("nan")
+        with tempfile.TemporaryDirectory() as d:
+            err = io.StringIO()
+            with contextlib.redirect_stderr(err):
+                rc = export_checkpoint.main([self.checkpoint(d, sd), os.path.join(d, "out.cmoe")])
+            self.assertEqual(rc, 1)
+            msg = err.getvalue()
+            for needle in ("experts.1.critic.2.weight has shape [5, 5], expected [256, 512]",
+                           "missing key terrain_projector.4.bias", "unexpected key contrastive_head.weight",
+                           "std holds NaN or Inf"):
+                self.assertIn(needle, msg)
+            self.assertFalse(os.path.exists(os.path.join(d, "out.cmoe")))
+
+    def test_unknown_structure_is_refused(self):
+        with tempfile.TemporaryDirectory() as d:
+            path = self.checkpoint(d, {"layer.weight": torch.zeros(3, 3)})
+            with self.assertRaises(export_checkpoint.ExportError):
+                export_checkpoint.export(path, os.path.join(d, "x.cmoe"))
+
+    def test_height_grid_is_required_when_not_77(self):
+        c = cmoe_twin.official_config("cmoe")
+        c["observation"]["height_rows"], c["observation"]["height_cols"] = 5, 4
+        c["terrain_estimator"]["n_input"] = 20
+        sd = cmoe_twin.ActorCritic(c).state_dict()
+        with tempfile.TemporaryDirectory() as d:
+            path = self.checkpoint(d, sd)
+            with self.assertRaises(export_checkpoint.ExportError):
+                export_checkpoint.export(path, os.path.join(d, "x.cmoe"))
+            cfg = export_checkpoint.export(path, os.path.join(d, "x.cmoe"), height_grid=(5, 4))
+            self.assertEqual(cfg["observation"]["height_rows"], 5)
+
+
+class Fixtures(unittest.TestCase):
+    """The committed fixtures are exactly what the generators write."""
+
+    def regenerate(self, script, names):
+        with tempfile.TemporaryDirectory() as d:
+            args = [sys.executable, os.path.join(ROOT, "tools", "golden", script)]
+            args.append(os.path.join(d, names[0]) if script == "make_nn_golden.py" else d)
+            subprocess.run(args, check=True, stdout=subprocess.DEVNULL)
+            for n in names:
+                with open(os.path.join(d, n)) as a, open(os.path.join(ROOT, "tests", "golden", n)) as b:
+                    self.assertEqual(json.load(a), json.load(b), n)
+
+    def test_nn_fixture(self):
+        self.regenerate("make_nn_golden.py", ["nn.json"])
+
+    def test_network_fixtures(self):
+        self.regenerate("make_network_golden.py", ["network.json", "exported_small_cmoe.json"])
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=1)
