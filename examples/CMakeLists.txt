@@ -1,2 +1,2 @@
 # SPDX-License-Identifier: BSD-3-Clause
-add_subdirectory(model_roundtrip)
+add_subdirectory(policy_inference)

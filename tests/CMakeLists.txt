@@ -21,6 +21,8 @@ add_executable(cmoe_tests
   core/rng.cpp
   core/status.cpp
   core/version.cpp
+  contrastive/sinkhorn.cpp
+  contrastive/swav_loss.cpp
   nn/activation.cpp
   nn/adam.cpp
   nn/gaussian.cpp

@@ -4,6 +4,7 @@
 /// \file
 /// Umbrella header: every area of cmoe.
 
+#include "cmoe/contrastive.hpp"
 #include "cmoe/core.hpp"
 #include "cmoe/estimators.hpp"
 #include "cmoe/io.hpp"

@@ -220,3 +220,43 @@ class ActorCritic(nn.Module):
             return self.critic(critic_obs)
         values = torch.stack([e.critic(critic_obs) for e in self.experts], dim=1)
         return (values * gate_weights.detach().unsqueeze(2)).sum(dim=1)
+
+
+# ---- the contrastive loss, as the authors' compute_contrastive_loss and sinkhorn ----
+@torch.no_grad()
+def sinkhorn(out, eps=0.05, iters=3):
+    """The authors' Sinkhorn-Knopp on scores (B x K); returns q (B x K), rows summing to 1."""
+    Q = torch.exp(out / eps).T
+    K, B = Q.shape[0], Q.shape[1]
+    Q /= Q.sum()
+    for _ in range(iters):
+        Q /= torch.sum(Q, dim=1, keepdim=True)
+        Q /= K
+        Q /= torch.sum(Q, dim=0, keepdim=True)
+        Q /= B
+    return (Q * B).T
+
+
+def contrastive_loss(model, obs, temperature=0.2, per_sample=False):
+    """compute_contrastive_loss of the authors' CMoEActorCritic, on a twin. Normalises the
+    prototypes in place first (as they do), and returns the loss and the gate weights (with
+    retain_grad so that dL/dw can be read)."""
+    x = model.policy_input(obs)
+    gate = model.gating_network(x.detach())
+    gate.retain_grad()
+    h_in = torch.cat((obs[:, -model.n_heights:], x[:, -model.config["terrain_estimator"]["n_latent"]:]), dim=-1).detach()
+    gz = F.normalize(model.gate_projector(gate), dim=-1, p=2)
+    hz = F.normalize(model.terrain_projector(h_in), dim=-1, p=2)
+    with torch.no_grad():
+        w = F.normalize(model.prototypes.weight.data.clone(), dim=-1, p=2)
+        model.prototypes.weight.copy_(w)
+    s_g = gz @ model.prototypes.weight.T
+    s_e = hz @ model.prototypes.weight.T
+    with torch.no_grad():
+        q_g = sinkhorn(s_g)
+        q_e = sinkhorn(s_e)
+    lp_g = F.log_softmax(s_g / temperature, dim=-1)
+    lp_e = F.log_softmax(s_e / temperature, dim=-1)
+    terms = q_g * lp_e + q_e * lp_g
+    loss = -0.5 * (terms.sum(dim=-1).mean() if per_sample else terms.mean())
+    return loss, gate

@@ -116,7 +116,8 @@ class Fixtures(unittest.TestCase):
     def regenerate(self, script, names):
         with tempfile.TemporaryDirectory() as d:
             args = [sys.executable, os.path.join(ROOT, "tools", "golden", script)]
-            args.append(os.path.join(d, names[0]) if script == "make_nn_golden.py" else d)
+            single = script in ("make_nn_golden.py", "make_contrastive_golden.py")
+            args.append(os.path.join(d, names[0]) if single else d)
             subprocess.run(args, check=True, stdout=subprocess.DEVNULL)
             for n in names:
                 with open(os.path.join(d, n)) as a, open(os.path.join(ROOT, "tests", "golden", n)) as b:
@@ -127,6 +128,9 @@ class Fixtures(unittest.TestCase):
 
     def test_network_fixtures(self):
         self.regenerate("make_network_golden.py", ["network.json", "exported_small_cmoe.json"])
+
+    def test_contrastive_fixture(self):
+        self.regenerate("make_contrastive_golden.py", ["contrastive.json"])
 
 
 if __name__ == "__main__":

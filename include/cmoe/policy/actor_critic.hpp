@@ -28,6 +28,7 @@
 /// for round trips), gating_network.{0,2}.*, gate_projector.*, terrain_projector.*,
 /// prototypes.weight, std. Base uses rsl_rl's ActorCritic names: actor.*, critic.*, std.
 
+#include "cmoe/contrastive/swav_loss.hpp"
 #include "cmoe/core/config.hpp"
 #include "cmoe/core/rng.hpp"
 #include "cmoe/core/status.hpp"
@@ -196,11 +197,7 @@ void visit_actor_critic(Self& self, PolicyVariant variant, const std::string& pr
     f(e + "std", self.expert_std[i]);
   }
   visit_tensors(self.gate, prefix + "gating_network.", f);
-  if (variant == PolicyVariant::CMoE) {
-    visit_tensors(self.gate_projector, prefix + "gate_projector.", f);
-    visit_tensors(self.terrain_projector, prefix + "terrain_projector.", f);
-    f(prefix + "prototypes.weight", self.prototypes);
-  }
+  if (variant == PolicyVariant::CMoE) visit_tensors(self.contrastive, prefix, f);
   f(prefix + "std", self.std);
 }
 }  // namespace detail
@@ -217,9 +214,7 @@ struct ActorCritic {
   MixtureOfExperts<S> actors;             ///< the experts' actors (Base: the actor)
   MixtureOfExperts<S> critics;            ///< the experts' critics (Base: the critic)
   std::vector<Vector<S>> expert_std;      ///< each expert's unused std (n_actions); not Base
-  Mlp<S> gate_projector;                  ///< CMoE: n_experts -> ... -> n_embedding
-  Mlp<S> terrain_projector;               ///< CMoE: [heights, z_E] -> ... -> n_embedding
-  Matrix<S> prototypes;                   ///< CMoE: (n_prototypes x n_embedding)
+  ContrastiveHead<S> contrastive;         ///< CMoE: projectors and prototypes; empty otherwise
   Vector<S> std;                          ///< action standard deviation (n_actions)
 
   ActorCritic() = default;
@@ -238,14 +233,10 @@ struct ActorCritic {
       if (c.has_gate())
         expert_std.push_back(Vector<S>::Constant(n_act, static_cast<S>(c.init_std)));
     }
-    if (c.has_contrastive()) {
-      gate_projector = Mlp<S>(
-          detail::join_dims(c.n_experts, c.gate_projector_hidden, c.n_embedding), c.activation);
-      terrain_projector = Mlp<S>(detail::join_dims(L.n_heights + c.terrain_estimator.n_latent,
-                                                   c.terrain_projector_hidden, c.n_embedding),
-                                 c.activation);
-      prototypes = Matrix<S>::Zero(c.n_prototypes, c.n_embedding);
-    }
+    if (c.has_contrastive())
+      contrastive = ContrastiveHead<S>(c.n_experts, L.n_heights + c.terrain_estimator.n_latent,
+                                       c.gate_projector_hidden, c.terrain_projector_hidden,
+                                       c.n_embedding, c.n_prototypes, c.activation);
     std = Vector<S>::Constant(n_act, static_cast<S>(c.init_std));
   }
 
@@ -274,11 +265,7 @@ ActorCritic<S> make_actor_critic(const ActorCriticConfig& c, Rng& rng) {
   for (auto& e : m.actors.experts) init_mlp(e);
   for (auto& e : m.critics.experts) init_mlp(e);
   if (c.has_gate()) init_mlp(m.gate.net);
-  if (c.has_contrastive()) {
-    init_mlp(m.gate_projector);
-    init_mlp(m.terrain_projector);
-    fill_normal(rng, m.prototypes);
-  }
+  if (c.has_contrastive()) init_default(m.contrastive, rng);
   return m;
 }
 
@@ -292,8 +279,7 @@ struct ActorCriticGrad {
   GateGrad<S> gate;
   MixtureOfExpertsGrad<S> actors, critics;
   std::vector<Vector<S>> expert_std;
-  MlpGrad<S> gate_projector, terrain_projector;
-  Matrix<S> prototypes;
+  ContrastiveHeadGrad<S> contrastive;
   Vector<S> std;
 
   ActorCriticGrad() = default;
@@ -304,9 +290,7 @@ struct ActorCriticGrad {
         gate(m.gate),
         actors(m.actors),
         critics(m.critics),
-        gate_projector(m.gate_projector),
-        terrain_projector(m.terrain_projector),
-        prototypes(Matrix<S>::Zero(m.prototypes.rows(), m.prototypes.cols())),
+        contrastive(m.contrastive),
         std(Vector<S>::Zero(m.std.size())) {
     for (const auto& s : m.expert_std) expert_std.push_back(Vector<S>::Zero(s.size()));
   }
@@ -342,6 +326,8 @@ struct ActorCriticWorkspace {
   MixtureWorkspace<S> critics;  ///< training only
   Matrix<S> d_gate_weights;     ///< dL/dw (n_experts x max_batch), training only
   Matrix<S> critic_weights;     ///< the detached weights the value used (n_experts x max_batch)
+  Matrix<S> terrain_input;      ///< CMoE training: [heights, z_E] (93 x max_batch)
+  ContrastiveWorkspace<S> contrastive;  ///< CMoE training
 };
 
 template <class S>
@@ -363,6 +349,10 @@ ActorCriticWorkspace<S> make_workspace(const ActorCritic<S>& m, Index max_batch,
     ws.critics = make_workspace(m.critics, max_batch);
     ws.d_gate_weights = Matrix<S>::Zero(m.n_experts(), max_batch);
     ws.critic_weights = Matrix<S>::Zero(m.n_experts(), max_batch);
+    if (m.config.has_contrastive()) {
+      ws.terrain_input = Matrix<S>::Zero(m.contrastive.terrain_projector.n_in(), max_batch);
+      ws.contrastive = make_workspace(m.contrastive, max_batch);
+    }
   }
   return ws;
 }
@@ -467,6 +457,27 @@ template <class S>
 void critic_backward(const ActorCritic<S>& m, ActorCriticWorkspace<S>& ws,
                      const ConstMatrixRef<S>& d_value, ActorCriticGrad<S>& grad) noexcept {
   backward(m.critics, ws.critics, d_value, grad.critics);
+}
+
+/// The CMoE contrastive loss of the last act(): gate weights and [heights, z_E] of the same
+/// actor observations (n_actor_obs x B) (the authors' compute_contrastive_loss, whose gate
+/// output equals act()'s). With `grad`, accumulates the head's gradient; dL/dw is left in
+/// `ws.contrastive.d_gate` for `actor_backward`'s `d_gate_extra`. CMoE variant, training
+/// workspace; the prototypes must have been normalised (`normalize_prototypes`).
+template <class S>
+ContrastiveLoss contrastive_loss(const ActorCritic<S>& m, ActorCriticWorkspace<S>& ws,
+                                 const ConstMatrixRef<S>& actor_obs, const ContrastiveOptions& o,
+                                 ActorCriticGrad<S>* grad) noexcept {
+  const Index B = ws.batch;
+  CMOE_ASSERT(m.config.has_contrastive(), "contrastive_loss: the model has no contrastive head");
+  CMOE_ASSERT(ws.kind == WorkspaceKind::Training, "contrastive_loss: needs a training workspace");
+  CMOE_ASSERT(actor_obs.cols() == B, "contrastive_loss: batch differs from the last act()");
+  const Index n_heights = m.terrain_estimator.n_input();
+  auto h = ws.terrain_input.leftCols(B);
+  h.topRows(n_heights) = actor_obs.bottomRows(n_heights);
+  h.bottomRows(m.terrain_estimator.n_latent()) = ws.terrain.latent.leftCols(B);
+  return contrastive_loss(m.contrastive, ws.contrastive, gate_weights(ws), h, o,
+                          grad != nullptr ? &grad->contrastive : nullptr);
 }
 
 }  // namespace cmoe
