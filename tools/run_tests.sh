@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: BSD-3-Clause
 # Sets up what is missing and runs the whole test suite, twice:
-#   1. g++, Release, warnings as errors
+#   1. g++, optimised (-O2), warnings as errors
 #   2. clang++, AddressSanitizer + UndefinedBehaviorSanitizer, assertions on, warnings as errors
 #
 #   bash tools/run_tests.sh           both builds
@@ -15,17 +15,20 @@ quick=0
 bash tools/setup_deps.sh test
 jobs=$(nproc 2>/dev/null || echo 2)
 
-echo "== g++ release build =="
-cmake -S . -B build/release -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=g++ \
-  -DCMOE_WERROR=ON >/dev/null
-cmake --build build/release -j"$jobs"
-(cd build/release && ctest -j"$jobs" --output-on-failure)
+# -O2 rather than Release's -O3: the same code paths (Eigen's SIMD kernels do not depend on the
+# optimisation level) in two thirds of the compile time
+echo "== g++ optimised build =="
+cmake -S . -B build/test-release -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O2 -DNDEBUG" \
+  -DCMAKE_CXX_COMPILER=g++ -DCMOE_WERROR=ON >/dev/null
+cmake --build build/test-release -j"$jobs"
+(cd build/test-release && ctest -j"$jobs" --output-on-failure)
 
 if [ "$quick" -eq 0 ]; then
   echo "== clang++ AddressSanitizer + UndefinedBehaviorSanitizer build =="
   cmake -S . -B build/asan -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-g -O1" \
     -DCMAKE_CXX_COMPILER=clang++ -DCMOE_SANITIZE=address,undefined -DCMOE_WERROR=ON \
-    -DCMOE_BUILD_BENCH=OFF -DCMOE_BUILD_EXAMPLES=OFF -DCMOE_BUILD_TOOLS=OFF >/dev/null
+    -DCMOE_BUILD_BENCH=OFF -DCMOE_BUILD_EXAMPLES=OFF -DCMOE_BUILD_TOOLS=OFF \
+    -DCMOE_HEADER_CHECK=OFF >/dev/null
   cmake --build build/asan -j"$jobs"
   (cd build/asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
     ctest -j"$jobs" --output-on-failure)

@@ -15,7 +15,7 @@ TEST_CASE("the contrastive loss and its gradients match the authors' function (f
   for (const char* label : {"authors", "per_sample"}) {
     INFO("reduction " << label);
     const Json& c = golden("contrastive.json")["loss"][label];
-    ActorCritic<float> m = fixture_model<float>(c["config"]);
+    ActorCritic<float> m = fixture_model(c["config"]);
     normalize_prototypes(m.contrastive);
     CHECK(rel_error(m.contrastive.prototypes, as_matrix<float>(c["normalized_prototypes"])) <=
           1e-6);

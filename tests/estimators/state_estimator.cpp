@@ -13,7 +13,7 @@ TEST_CASE("state estimator outputs and L_CS with gradients match the PyTorch twi
   for (const char* variant : {"cmoe", "vanilla_moe", "base"}) {
     INFO("variant " << variant);
     const Json& c = golden("network.json")["small"][variant];
-    const ActorCritic<float> ac = fixture_model<float>(c["config"]);
+    const ActorCritic<float> ac = fixture_model(c["config"]);
     const StateEstimator<float>& se = ac.state_estimator;
     const ObservationLayout L = ac.layout();
     const Matrix<float> obs = as_batch<float>(c["actor_obs"]);

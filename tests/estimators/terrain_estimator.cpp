@@ -13,7 +13,7 @@ TEST_CASE("terrain estimator latent and L_AE with gradients match the PyTorch tw
   for (const char* variant : {"cmoe", "base"}) {
     INFO("variant " << variant);
     const Json& c = golden("network.json")["small"][variant];
-    const ActorCritic<float> ac = fixture_model<float>(c["config"]);
+    const ActorCritic<float> ac = fixture_model(c["config"]);
     const TerrainEstimator<float>& te = ac.terrain_estimator;
     const Matrix<float> obs = as_batch<float>(c["actor_obs"]);
     const Matrix<float> h = obs.bottomRows(te.n_input());

@@ -34,7 +34,7 @@ TEST_CASE("small networks: forward and every gradient match the PyTorch twin (fl
   for (const char* variant : {"cmoe", "vanilla_moe", "base"}) {
     INFO("variant " << variant);
     const Json& c = golden("network.json")["small"][variant];
-    const ActorCritic<float> m = fixture_model<float>(c["config"]);
+    const ActorCritic<float> m = fixture_model(c["config"]);
     check_forward(m, c, 1e-5);
 
     const Matrix<float> obs = as_batch<float>(c["actor_obs"]);
@@ -61,12 +61,10 @@ TEST_CASE("official-size networks match the PyTorch twin (float)") {
 }
 
 TEST_CASE("a checkpoint exported from PyTorch loads and reproduces the twin") {
-  auto m = io::load_model<ActorCritic<float>>(std::string(CMOE_GOLDEN_DIR) +
-                                              "/exported_small_cmoe.json");
-  REQUIRE_MESSAGE(m.ok(), m.error().message());
-  CHECK(m.value().config.variant == PolicyVariant::CMoE);
-  CHECK(m.value().n_experts() == 3);
-  check_forward(m.value(), golden("network.json")["exported"], 1e-5);
+  const ActorCritic<float> m = golden_model_file("exported_small_cmoe.json");
+  CHECK(m.config.variant == PolicyVariant::CMoE);
+  CHECK(m.n_experts() == 3);
+  check_forward(m, golden("network.json")["exported"], 1e-5);
 }
 
 TEST_CASE("actor-critic gradients equal finite differences for every parameter (double)") {

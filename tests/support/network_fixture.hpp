@@ -1,10 +1,10 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 
-// Builds the actor-critics of tests/golden/network.json: the config through the library's own
-// reader, the weights by the hashed rule the generator used.
+// Builds the actor-critics of the network fixtures: the config through the library's own
+// reader, the weights by the hashed rule the generator used. The building is compiled once, in
+// network_fixture.cpp, so that the test files do not each instantiate the model-file reader.
 
-#include "cmoe/io/policy_formats.hpp"
 #include "cmoe/policy/actor_critic.hpp"
 
 #include "approx.hpp"
@@ -17,14 +17,11 @@
 
 namespace cmoe::test {
 
-template <class S>
-ActorCritic<S> fixture_model(const Json& config) {
-  auto c = io::read_actor_critic_config(config, "/config");
-  REQUIRE_MESSAGE(c.ok(), c.error().message());
-  ActorCritic<S> m(c.value());
-  fill_hashed(m);
-  return m;
-}
+/// The float actor-critic a fixture's config describes, with hashed weights.
+ActorCritic<float> fixture_model(const Json& config);
+
+/// Loads a model file of the golden directory (name relative to it).
+ActorCritic<float> golden_model_file(const std::string& name);
 
 /// Compares every gradient tensor named in `ref` (name -> tensor) with the views of `grad`.
 template <class G>
