@@ -25,7 +25,7 @@ cmake --build build/test-release -j"$jobs"
 
 if [ "$quick" -eq 0 ]; then
   echo "== clang++ AddressSanitizer + UndefinedBehaviorSanitizer build =="
-  cmake -S . -B build/asan -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-g -O1" \
+  cmake -S . -B build/asan -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-gline-tables-only -O1" \
     -DCMAKE_CXX_COMPILER=clang++ -DCMOE_SANITIZE=address,undefined -DCMOE_WERROR=ON \
     -DCMOE_BUILD_BENCH=OFF -DCMOE_BUILD_EXAMPLES=OFF -DCMOE_BUILD_TOOLS=OFF \
     -DCMOE_HEADER_CHECK=OFF >/dev/null
