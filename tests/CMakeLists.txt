@@ -42,6 +42,12 @@ add_executable(cmoe_tests
   io/model_file.cpp
   io/policy_formats.cpp
   realtime/alloc.cpp
+  rl/cmoe_ppo.cpp
+  rl/context_reach.cpp
+  rl/gae.cpp
+  rl/ppo.cpp
+  rl/rollout_storage.cpp
+  rl/runner.cpp
   tools/cmoe_run.cpp)
 target_link_libraries(cmoe_tests PRIVATE cmoe::cmoe cmoe_dev_options doctest::doctest)
 target_compile_definitions(cmoe_tests PRIVATE

@@ -11,4 +11,5 @@
 #include "cmoe/moe.hpp"
 #include "cmoe/nn.hpp"
 #include "cmoe/policy.hpp"
+#include "cmoe/rl.hpp"
 #include "cmoe/version.hpp"

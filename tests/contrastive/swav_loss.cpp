@@ -21,7 +21,6 @@ TEST_CASE("the contrastive loss and its gradients match the authors' function (f
           1e-6);
     const Matrix<float> obs = as_batch<float>(c["actor_obs"]);
     auto ws = make_workspace(m, obs.cols());
-    act(m, ws, obs);
     ContrastiveOptions o;
     o.reduction = std::string(label) == "authors" ? SwavReduction::MeanOverSamplesAndPrototypes
                                                   : SwavReduction::MeanOverSamples;
@@ -31,9 +30,7 @@ TEST_CASE("the contrastive loss and its gradients match the authors' function (f
     CHECK(L.loss == doctest::Approx(c["loss"].get<double>()).epsilon(1e-5));
     CHECK(rel_error(ws.contrastive.d_gate.leftCols(obs.cols()), as_batch<float>(c["d_gate"])) <=
           1e-4);
-    // into the gate's parameters through its weights
-    const ConstMatrixRef<float> d_gate = ws.contrastive.d_gate.leftCols(obs.cols());
-    actor_backward(m, ws, Matrix<float>::Zero(m.n_actions(), obs.cols()), g, &d_gate);
+    // the gate's parameters receive dL/dw through their own gate pass
     check_grads(g, c["grads"], 1e-4);
   }
 }

@@ -13,6 +13,14 @@ ActorCritic<float> fixture_model(const Json& config) {
   return m;
 }
 
+ActorCritic<double> fixture_model_double(const Json& config) {
+  auto c = io::read_actor_critic_config(config, "/config");
+  REQUIRE_MESSAGE(c.ok(), c.error().message());
+  ActorCritic<double> m(c.value());
+  fill_hashed(m);
+  return m;
+}
+
 ActorCritic<float> golden_model_file(const std::string& name) {
   auto m = io::load_model<ActorCritic<float>>(std::string(CMOE_GOLDEN_DIR) + "/" + name);
   REQUIRE_MESSAGE(m.ok(), m.error().message());

@@ -20,6 +20,9 @@ namespace cmoe::test {
 /// The float actor-critic a fixture's config describes, with hashed weights.
 ActorCritic<float> fixture_model(const Json& config);
 
+/// The same in double (the hashed values are rounded to float first, as the generator does).
+ActorCritic<double> fixture_model_double(const Json& config);
+
 /// Loads a model file of the golden directory (name relative to it).
 ActorCritic<float> golden_model_file(const std::string& name);
 

@@ -195,19 +195,21 @@ class ActorCritic(nn.Module):
             self.prototypes = nn.Embedding(k["n_prototypes"], k["n_embedding"])
         self.std = nn.Parameter(c["init_std"] * torch.ones(n_act))
 
-    def policy_input(self, obs):
-        """[o_t, v̂, z_H, heights, z_E] with the estimators' outputs detached (eval: z_H = mu)."""
+    def policy_input(self, obs, eps=None):
+        """[o_t, v̂, z_H, heights, z_E] with the estimators' outputs detached. z_H = mu
+        (evaluation mode), or with eps the training-mode sample eps * exp(log_var / 2) + mu."""
         with torch.no_grad():
-            mu, _, v = self.state_estimator.encode(obs[:, :self.history])
-        parts = [obs[:, :self.frame], v, mu, obs[:, -self.n_heights:]]
+            mu, log_var, v = self.state_estimator.encode(obs[:, :self.history])
+            z = mu if eps is None else eps * torch.exp(0.5 * log_var) + mu
+        parts = [obs[:, :self.frame], v, z, obs[:, -self.n_heights:]]
         if self.variant != "vanilla_moe":
             with torch.no_grad():
                 parts.append(self.terrain_estimator.encode(obs[:, -self.n_heights:]))
         return torch.cat(parts, dim=-1)
 
-    def act_mean(self, obs):
+    def act_mean(self, obs, eps=None):
         """Action mean and gate weights (ones for Base)."""
-        x = self.policy_input(obs)
+        x = self.policy_input(obs, eps)
         if self.variant == "base":
             return self.actor(x), torch.ones(obs.shape[0], 1)
         w = self.gating_network(x)
@@ -237,11 +239,11 @@ def sinkhorn(out, eps=0.05, iters=3):
     return (Q * B).T
 
 
-def contrastive_loss(model, obs, temperature=0.2, per_sample=False):
+def contrastive_loss(model, obs, temperature=0.2, per_sample=False, eps=None):
     """compute_contrastive_loss of the authors' CMoEActorCritic, on a twin. Normalises the
     prototypes in place first (as they do), and returns the loss and the gate weights (with
     retain_grad so that dL/dw can be read)."""
-    x = model.policy_input(obs)
+    x = model.policy_input(obs, eps)
     gate = model.gating_network(x.detach())
     gate.retain_grad()
     h_in = torch.cat((obs[:, -model.n_heights:], x[:, -model.config["terrain_estimator"]["n_latent"]:]), dim=-1).detach()

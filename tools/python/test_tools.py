@@ -116,7 +116,7 @@ class Fixtures(unittest.TestCase):
     def regenerate(self, script, names):
         with tempfile.TemporaryDirectory() as d:
             args = [sys.executable, os.path.join(ROOT, "tools", "golden", script)]
-            single = script in ("make_nn_golden.py", "make_contrastive_golden.py")
+            single = script in ("make_nn_golden.py", "make_contrastive_golden.py", "make_ppo_golden.py")
             args.append(os.path.join(d, names[0]) if single else d)
             subprocess.run(args, check=True, stdout=subprocess.DEVNULL)
             for n in names:
@@ -131,6 +131,9 @@ class Fixtures(unittest.TestCase):
 
     def test_contrastive_fixture(self):
         self.regenerate("make_contrastive_golden.py", ["contrastive.json"])
+
+    def test_ppo_fixture(self):
+        self.regenerate("make_ppo_golden.py", ["ppo.json"])
 
 
 if __name__ == "__main__":

@@ -327,6 +327,8 @@ struct ActorCriticWorkspace {
   Matrix<S> d_gate_weights;     ///< dL/dw (n_experts x max_batch), training only
   Matrix<S> critic_weights;     ///< the detached weights the value used (n_experts x max_batch)
   Matrix<S> terrain_input;      ///< CMoE training: [heights, z_E] (93 x max_batch)
+  Matrix<S> contrastive_input;  ///< CMoE training: the contrastive pass's policy input
+  GateWorkspace<S> contrastive_gate;    ///< CMoE training: the contrastive pass's gate
   ContrastiveWorkspace<S> contrastive;  ///< CMoE training
 };
 
@@ -351,6 +353,8 @@ ActorCriticWorkspace<S> make_workspace(const ActorCritic<S>& m, Index max_batch,
     ws.critic_weights = Matrix<S>::Zero(m.n_experts(), max_batch);
     if (m.config.has_contrastive()) {
       ws.terrain_input = Matrix<S>::Zero(m.contrastive.terrain_projector.n_in(), max_batch);
+      ws.contrastive_input = Matrix<S>::Zero(m.n_policy_input(), max_batch);
+      ws.contrastive_gate = make_workspace(m.gate, max_batch);
       ws.contrastive = make_workspace(m.contrastive, max_batch);
     }
   }
@@ -369,11 +373,14 @@ auto action_mean(const ActorCriticWorkspace<S>& ws) noexcept {
   return ws.actors.out.leftCols(ws.batch);
 }
 
-/// The policy input [o_t, v̂, z_H, heights, z_E] of actor observations (n_actor_obs x B), built
-/// in `ws.policy_input` (the estimators run in inference mode, z_H = mu).
-template <class S>
-CMOE_REALTIME void build_policy_input(const ActorCritic<S>& m, ActorCriticWorkspace<S>& ws,
-                                      const ConstMatrixRef<S>& actor_obs) noexcept {
+namespace detail {
+// Writes [o_t, v̂, z_H, heights, z_E] of actor observations into x (n_policy_input x B), running
+// the estimators' encoders in ws.state / ws.terrain. z_H = mu, or mu + eps exp(log_var / 2)
+// when `latent_noise` (n_latent x B) is given.
+template <class S, class X>
+CMOE_REALTIME void build_policy_input_into(const ActorCritic<S>& m, ActorCriticWorkspace<S>& ws,
+                                           const ConstMatrixRef<S>& actor_obs,
+                                           const ConstMatrixRef<S>* latent_noise, X&& x) noexcept {
   const Index B = actor_obs.cols();
   const auto& L = m.config.observation;
   const Index frame = frame_size_of(L);
@@ -383,13 +390,20 @@ CMOE_REALTIME void build_policy_input(const ActorCritic<S>& m, ActorCriticWorksp
   CMOE_ASSERT(B >= 1 && B <= ws.max_batch, "act: batch exceeds the workspace");
   encode(m.state_estimator, ws.state, actor_obs.topRows(history));
   const Index nv = m.state_estimator.n_velocity(), nz = m.state_estimator.n_latent();
-  auto x = ws.policy_input.leftCols(B);
   Index at = 0;
   x.middleRows(at, frame) = actor_obs.topRows(frame);
   at += frame;
   x.middleRows(at, nv) = ws.state.velocity.leftCols(B);
   at += nv;
-  x.middleRows(at, nz) = ws.state.mu.leftCols(B);
+  if (latent_noise == nullptr) {
+    x.middleRows(at, nz) = ws.state.mu.leftCols(B);
+  } else {
+    CMOE_ASSERT(latent_noise->rows() == nz && latent_noise->cols() == B, "act: latent noise shape");
+    x.middleRows(at, nz) =
+        (ws.state.mu.leftCols(B).array() +
+         latent_noise->array() * (S(0.5) * ws.state.log_var.leftCols(B).array()).exp())
+            .matrix();
+  }
   at += nz;
   x.middleRows(at, n_heights) = actor_obs.bottomRows(n_heights);
   at += n_heights;
@@ -398,16 +412,30 @@ CMOE_REALTIME void build_policy_input(const ActorCritic<S>& m, ActorCriticWorksp
     x.middleRows(at, m.terrain_estimator.n_latent()) = ws.terrain.latent.leftCols(B);
   }
 }
+}  // namespace detail
+
+/// The policy input [o_t, v̂, z_H, heights, z_E] of actor observations (n_actor_obs x B), built
+/// in `ws.policy_input`. The estimators' outputs are constants of the policy. z_H = mu (the
+/// estimator in evaluation mode), or, with `latent_noise` eps (n_latent x B), the sample
+/// mu + eps exp(log_var / 2) that the authors' policy sees in training mode.
+template <class S>
+CMOE_REALTIME void build_policy_input(const ActorCritic<S>& m, ActorCriticWorkspace<S>& ws,
+                                      const ConstMatrixRef<S>& actor_obs,
+                                      const ConstMatrixRef<S>* latent_noise = nullptr) noexcept {
+  detail::build_policy_input_into(m, ws, actor_obs, latent_noise,
+                                  ws.policy_input.leftCols(actor_obs.cols()));
+}
 
 /// The policy: action mean (n_actions x B) for actor observations (n_actor_obs x B), with the
-/// gate weights in `gate_weights(ws)`. An `ablation` removes one expert (inference only).
-/// Allocation-free at batch 1.
+/// gate weights in `gate_weights(ws)`. An `ablation` removes one expert (inference only);
+/// `latent_noise` samples z_H as in training (see `build_policy_input`). Allocation-free at
+/// batch 1.
 template <class S>
 CMOE_REALTIME auto act(const ActorCritic<S>& m, ActorCriticWorkspace<S>& ws,
-                       const ConstMatrixRef<S>& actor_obs,
-                       const ExpertAblation& ablation = {}) noexcept {
+                       const ConstMatrixRef<S>& actor_obs, const ExpertAblation& ablation = {},
+                       const ConstMatrixRef<S>* latent_noise = nullptr) noexcept {
   const Index B = actor_obs.cols();
-  build_policy_input(m, ws, actor_obs);
+  build_policy_input(m, ws, actor_obs, latent_noise);
   ws.batch = B;
   const auto x = ws.policy_input.leftCols(B);
   if (m.config.has_gate()) {
@@ -459,25 +487,34 @@ void critic_backward(const ActorCritic<S>& m, ActorCriticWorkspace<S>& ws,
   backward(m.critics, ws.critics, d_value, grad.critics);
 }
 
-/// The CMoE contrastive loss of the last act(): gate weights and [heights, z_E] of the same
-/// actor observations (n_actor_obs x B) (the authors' compute_contrastive_loss, whose gate
-/// output equals act()'s). With `grad`, accumulates the head's gradient; dL/dw is left in
-/// `ws.contrastive.d_gate` for `actor_backward`'s `d_gate_extra`. CMoE variant, training
-/// workspace; the prototypes must have been normalised (`normalize_prototypes`).
+/// The CMoE contrastive loss of actor observations (n_actor_obs x B), as the authors'
+/// compute_contrastive_loss does it: the policy input is rebuilt with the current estimators
+/// (z_H sampled when `latent_noise` is given, as in training mode), the gate runs again on it
+/// (in `ws.contrastive_gate`, so the last act() stays intact for its backward), and the loss
+/// pairs those gate weights with [heights, z_E]. With `grad`, the gradient of the head and, through
+/// the gate weights, of the gate is accumulated; dL/dw stays in `ws.contrastive.d_gate`. CMoE
+/// variant, training workspace; the prototypes must have been normalised
+/// (`normalize_prototypes`).
 template <class S>
 ContrastiveLoss contrastive_loss(const ActorCritic<S>& m, ActorCriticWorkspace<S>& ws,
                                  const ConstMatrixRef<S>& actor_obs, const ContrastiveOptions& o,
-                                 ActorCriticGrad<S>* grad) noexcept {
-  const Index B = ws.batch;
+                                 ActorCriticGrad<S>* grad,
+                                 const ConstMatrixRef<S>* latent_noise = nullptr) noexcept {
+  const Index B = actor_obs.cols();
   CMOE_ASSERT(m.config.has_contrastive(), "contrastive_loss: the model has no contrastive head");
   CMOE_ASSERT(ws.kind == WorkspaceKind::Training, "contrastive_loss: needs a training workspace");
-  CMOE_ASSERT(actor_obs.cols() == B, "contrastive_loss: batch differs from the last act()");
+  auto x = ws.contrastive_input.leftCols(B);
+  detail::build_policy_input_into(m, ws, actor_obs, latent_noise, x);
+  const auto w = forward(m.gate, ws.contrastive_gate, x);
   const Index n_heights = m.terrain_estimator.n_input();
   auto h = ws.terrain_input.leftCols(B);
   h.topRows(n_heights) = actor_obs.bottomRows(n_heights);
   h.bottomRows(m.terrain_estimator.n_latent()) = ws.terrain.latent.leftCols(B);
-  return contrastive_loss(m.contrastive, ws.contrastive, gate_weights(ws), h, o,
-                          grad != nullptr ? &grad->contrastive : nullptr);
+  ContrastiveLoss L = contrastive_loss(m.contrastive, ws.contrastive, w, h, o,
+                                       grad != nullptr ? &grad->contrastive : nullptr);
+  if (grad != nullptr && L.status.ok())
+    backward(m.gate, ws.contrastive_gate, ws.contrastive.d_gate.leftCols(B), grad->gate);
+  return L;
 }
 
 }  // namespace cmoe

@@ -1,0 +1,150 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+
+/// \file
+/// On-policy training loop: collect n_steps of every environment with the current policy, then
+/// one `CmoePpo` update (rsl_rl's OnPolicyRunner.learn, one iteration per call).
+///
+/// Collection samples a ~ Normal(mu, std) with the policy in training mode (z_H sampled when
+/// `sample_policy_latent`, as the authors' runner does), records values, log-probabilities,
+/// rewards (with the time-out bootstrap) and next critic observations, and bootstraps the last
+/// values from a fresh act() on the final observations. (The authors' compute_returns reuses the
+/// gate weights of the previous step's act(); here the final values use the final observations'
+/// own weights.) Episode returns and lengths are tracked across iterations.
+
+#include "cmoe/core/config.hpp"
+#include "cmoe/core/rng.hpp"
+#include "cmoe/core/types.hpp"
+#include "cmoe/nn/gaussian.hpp"
+#include "cmoe/policy/actor_critic.hpp"
+#include "cmoe/rl/cmoe_ppo.hpp"
+#include "cmoe/rl/env.hpp"
+#include "cmoe/rl/gae.hpp"
+#include "cmoe/rl/rollout_storage.hpp"
+
+#include <chrono>  // steady_clock
+#include <limits>  // numeric_limits
+#include <vector>  // vector
+
+namespace cmoe {
+
+/// One iteration: the update's statistics and the episodes that ended during collection.
+struct IterationStats {
+  PpoUpdateStats update;
+  Index n_episodes = 0;              ///< episodes that ended during this collection
+  double mean_episode_return = 0;    ///< their mean undiscounted return (NaN when none ended)
+  double mean_episode_length = 0;    ///< their mean length in steps
+  double mean_reward = 0;            ///< mean reward per step over the collection
+  double collection_seconds = 0;
+  double update_seconds = 0;
+};
+
+template <class S>
+class OnPolicyRunner {
+ public:
+  /// `model` and `env` must outlive the runner; the env must fit the model
+  /// (`validate_env_for`) and the config must validate.
+  OnPolicyRunner(ActorCritic<S>& model, VecEnv<S>& env, const PpoConfig& config)
+      : model_(&model), env_(&env), config_(config) {
+    const EnvSpec spec = env.spec();
+    CMOE_ASSERT(validate_env_for(model, spec).ok(), "OnPolicyRunner: the env does not fit the model");
+    N_ = spec.n_envs;
+    ppo_ = CmoePpo<S>(model, config, N_ * config.n_steps);
+    storage_ = make_rollout_storage<S>(spec, config.n_steps);
+    buffers_ = make_env_buffers<S>(spec);
+    ws_ = make_workspace(model, N_, WorkspaceKind::Training);
+    actions_ = Matrix<S>::Zero(spec.n_actions, N_);
+    logp_ = Vector<S>::Zero(N_);
+    eps_ = Matrix<S>::Zero(model.state_estimator.n_latent(), N_);
+    episode_return_.assign(static_cast<std::size_t>(N_), 0.0);
+    episode_length_.assign(static_cast<std::size_t>(N_), 0);
+  }
+
+  /// Collects one rollout and updates the model. The first call resets the environments.
+  IterationStats iterate(Rng& rng) {
+    using clock = std::chrono::steady_clock;
+    IterationStats it;
+    const auto t0 = clock::now();
+    if (!started_) {
+      env_->reset(rng, buffers_);
+      started_ = true;
+    }
+    const ActorCritic<S>& m = *model_;
+    storage_.clear();
+    double reward_sum = 0.0, return_sum = 0.0, length_sum = 0.0;
+    for (Index t = 0; t < config_.n_steps; ++t) {
+      policy_step(m, rng);
+      const ConstMatrixRef<S> sigma = m.std;
+      gaussian_sample<S>(rng, action_mean(ws_), sigma, actions_);
+      gaussian_log_prob<S>(action_mean(ws_), sigma, actions_, logp_);
+      const auto values = evaluate(m, ws_, buffers_.critic_obs);
+      record_action<S>(storage_, buffers_.actor_obs, buffers_.critic_obs, actions_, action_mean(ws_),
+                       sigma, values, Eigen::Map<const Matrix<S>>(logp_.data(), 1, N_));
+      env_->step(actions_, rng, buffers_);
+      record_outcome(storage_, buffers_, config_.gamma);
+      for (Index e = 0; e < N_; ++e) {
+        const auto k = static_cast<std::size_t>(e);
+        const double r = static_cast<double>(buffers_.reward(0, e));
+        reward_sum += r;
+        episode_return_[k] += r;
+        ++episode_length_[k];
+        if (buffers_.done(e)) {
+          return_sum += episode_return_[k];
+          length_sum += static_cast<double>(episode_length_[k]);
+          ++it.n_episodes;
+          episode_return_[k] = 0.0;
+          episode_length_[k] = 0;
+        }
+      }
+    }
+    policy_step(m, rng);
+    const auto last_values = evaluate(m, ws_, buffers_.critic_obs);
+    compute_returns(storage_, last_values, config_.gamma, config_.lambda,
+                    config_.normalize_advantages);
+    const auto t1 = clock::now();
+    it.update = ppo_.update(*model_, storage_, rng);
+    const auto t2 = clock::now();
+    it.mean_reward = reward_sum / static_cast<double>(N_ * config_.n_steps);
+    it.mean_episode_return = it.n_episodes > 0 ? return_sum / double(it.n_episodes)
+                                               : std::numeric_limits<double>::quiet_NaN();
+    it.mean_episode_length = it.n_episodes > 0 ? length_sum / double(it.n_episodes)
+                                               : std::numeric_limits<double>::quiet_NaN();
+    it.collection_seconds = std::chrono::duration<double>(t1 - t0).count();
+    it.update_seconds = std::chrono::duration<double>(t2 - t1).count();
+    ++iterations_;
+    return it;
+  }
+
+  CmoePpo<S>& ppo() noexcept { return ppo_; }
+  const RolloutStorage<S>& storage() const noexcept { return storage_; }
+  Index iterations() const noexcept { return iterations_; }
+
+ private:
+  void policy_step(const ActorCritic<S>& m, Rng& rng) {
+    if (config_.sample_policy_latent) {
+      draw_reparam_noise<S>(rng, config_.latent_noise, eps_);
+      const ConstMatrixRef<S> eps = eps_;
+      act(m, ws_, buffers_.actor_obs, {}, &eps);
+    } else {
+      act(m, ws_, buffers_.actor_obs);
+    }
+  }
+
+  ActorCritic<S>* model_;
+  VecEnv<S>* env_;
+  PpoConfig config_;
+  Index N_ = 0;
+  CmoePpo<S> ppo_;
+  RolloutStorage<S> storage_;
+  EnvBuffers<S> buffers_;
+  ActorCriticWorkspace<S> ws_;
+  Matrix<S> actions_;
+  Vector<S> logp_;
+  Matrix<S> eps_;
+  std::vector<double> episode_return_;
+  std::vector<Index> episode_length_;
+  bool started_ = false;
+  Index iterations_ = 0;
+};
+
+}  // namespace cmoe

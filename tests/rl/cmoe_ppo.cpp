@@ -1,0 +1,226 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "cmoe/rl/cmoe_ppo.hpp"
+
+#include "../support/approx.hpp"
+#include "../support/network_fixture.hpp"
+
+#include <doctest/doctest.h>
+
+#include <limits>
+#include <map>
+#include <tuple>
+
+using namespace cmoe;
+using namespace cmoe::test;
+
+namespace {
+
+template <class S>
+RolloutStorage<S> storage_from(const ActorCritic<S>& m, const Json& c) {
+  const ObservationLayout L = m.layout();
+  const EnvSpec spec{c["n_envs"].get<Index>(), L.actor_size, L.critic_size, m.n_actions()};
+  RolloutStorage<S> st = make_rollout_storage<S>(spec, c["n_steps"].get<Index>());
+  const Json& d = c["data"];
+  st.actor_obs = as_batch<S>(d["obs"]);
+  st.critic_obs = as_batch<S>(d["critic"]);
+  st.next_critic_obs = as_batch<S>(d["next_critic"]);
+  st.actions = as_batch<S>(d["actions"]);
+  st.action_mean = as_batch<S>(d["old_mu"]);
+  st.action_std = as_batch<S>(d["old_sigma"]);
+  st.log_probs = as_batch<S>(d["old_logp"]);
+  st.values = as_batch<S>(d["old_values"]);
+  st.returns = as_batch<S>(d["returns"]);
+  st.advantages = as_batch<S>(d["advantages"]);
+  st.step = st.n_steps;
+  return st;
+}
+
+PpoConfig config_from(const Json& c) {
+  const Json& p = c["ppo"];
+  PpoConfig o;
+  o.n_steps = c["n_steps"];
+  o.n_epochs = p["n_epochs"];
+  o.n_minibatches = p["n_minibatches"];
+  o.clip = p["clip"];
+  o.learning_rate = p["learning_rate"];
+  o.desired_kl = p["desired_kl"];
+  o.value_coef = p["value_coef"];
+  o.entropy_coef = p["entropy_coef"];
+  o.max_grad_norm = p["max_grad_norm"];
+  o.kld_weight = p["kld_weight"];
+  o.sample_policy_latent = true;
+  return o;
+}
+
+template <class S>
+struct FixtureNoise {
+  std::map<std::tuple<int, Index, Index>, Matrix<S>> eps;
+  explicit FixtureNoise(const Json& list) {
+    for (const auto& e : list) {
+      const std::string kind = e["kind"];
+      const int k = kind == "policy" ? 0 : (kind == "state" ? 1 : 2);
+      eps[{k, e["epoch"].get<Index>(), e["minibatch"].get<Index>()}] = as_batch<S>(e["eps"]);
+    }
+  }
+  LatentNoiseSource<S> source() const {
+    return [this](LatentDraw d, Index epoch, Index k, MatrixRef<S> out) {
+      out = eps.at({static_cast<int>(d), epoch, k});
+    };
+  }
+};
+
+double mean_of(const Json& records, const char* key) {
+  double s = 0;
+  for (const auto& r : records) s += r[key].get<double>();
+  return s / static_cast<double>(records.size());
+}
+
+template <class S>
+double worst_parameter_error(const ActorCritic<S>& m, const Json& ref) {
+  double worst = 0;
+  int compared = 0;
+  for (const auto& t : tensors(const_cast<ActorCritic<S>&>(m))) {
+    auto it = ref.find(t.name);
+    REQUIRE_MESSAGE(it != ref.end(), "the twin has no " << t.name);
+    const double e = t.rank == 1 ? rel_error(t.flat(), as_vector<double>(*it))
+                                 : rel_error(t.matrix(), as_matrix<double>(*it));
+    INFO("parameter " << t.name);
+    CHECK(std::isfinite(e));
+    worst = std::max(worst, e);
+    ++compared;
+  }
+  CHECK(compared == static_cast<int>(ref.size()));
+  return worst;
+}
+
+}  // namespace
+
+TEST_CASE("one CMoE PPO update equals the PyTorch twin's, every variant (double)") {
+  for (const char* variant : {"cmoe", "vanilla_moe", "base"}) {
+    INFO("variant " << std::string(variant));
+    const Json& c = golden("ppo.json")["update"][variant];
+    ActorCritic<double> m = fixture_model_double(c["config"]);
+    const RolloutStorage<double> st = storage_from(m, c);
+    const PpoConfig cfg = config_from(c);
+    auto ppo = make_cmoe_ppo(m, cfg, c["n_envs"].get<Index>());
+    REQUIRE(ppo.ok());
+    const FixtureNoise<double> noise(c["noise"]);
+    const PpoUpdateStats s =
+        ppo.value().update(m, st, c["permutation"].get<std::vector<Index>>(), noise.source());
+    REQUIRE(s.status.ok());
+    CHECK(s.n_steps == 4);
+    CHECK(s.n_skipped == 0);
+    const Json& rec = c["records"];
+    CHECK(s.learning_rate == doctest::Approx(rec.back()["lr"].get<double>()).epsilon(1e-12));
+    CHECK(s.surrogate_loss == doctest::Approx(mean_of(rec, "surrogate")).epsilon(1e-9));
+    CHECK(s.value_loss == doctest::Approx(mean_of(rec, "value")).epsilon(1e-9));
+    CHECK(s.entropy == doctest::Approx(mean_of(rec, "entropy")).epsilon(1e-9));
+    CHECK(s.contrastive_loss == doctest::Approx(mean_of(rec, "contrastive")).epsilon(1e-9));
+    CHECK(s.state_estimator_loss == doctest::Approx(mean_of(rec, "state_estimator")).epsilon(1e-9));
+    CHECK(s.terrain_estimator_loss ==
+          doctest::Approx(mean_of(rec, "terrain_estimator")).epsilon(1e-9));
+    CHECK(s.kl_mean == doctest::Approx(mean_of(rec, "kl_mean")).epsilon(1e-9));
+    CHECK(s.grad_norm == doctest::Approx(mean_of(rec, "grad_norm")).epsilon(1e-9));
+    CHECK(s.total_loss == doctest::Approx(mean_of(rec, "total")).epsilon(1e-9));
+    const double err = worst_parameter_error(m, c["parameters"]);
+    MESSAGE(std::string(variant) << ": worst parameter error after the update (double) " << err);
+    CHECK(err <= 1e-10);
+  }
+}
+
+TEST_CASE("one CMoE PPO update equals the PyTorch twin's within 1e-4 in float") {
+  const Json& c = golden("ppo.json")["update"]["cmoe"];
+  ActorCritic<float> m = fixture_model(c["config"]);
+  const RolloutStorage<float> st = storage_from(m, c);
+  CmoePpo<float> ppo(m, config_from(c), st.size());
+  const FixtureNoise<float> noise(c["noise"]);
+  const PpoUpdateStats s = ppo.update(m, st, c["permutation"].get<std::vector<Index>>(), noise.source());
+  REQUIRE(s.status.ok());
+  const double err = worst_parameter_error(m, c["parameters"]);
+  MESSAGE("cmoe: worst parameter error after the update (float) " << err);
+  CHECK(err <= 1e-4);
+}
+
+TEST_CASE("the update only moves what it should") {
+  const Json& c = golden("ppo.json")["update"]["cmoe"];
+  ActorCritic<double> m = fixture_model_double(c["config"]);
+  const ActorCritic<double> before = m;
+  const RolloutStorage<double> st = storage_from(m, c);
+  PpoConfig cfg = config_from(c);
+  CmoePpo<double> ppo(m, cfg, st.size());
+  const FixtureNoise<double> noise(c["noise"]);
+  ppo.update(m, st, c["permutation"].get<std::vector<Index>>(), noise.source());
+  auto now = tensors(m);
+  auto old = tensors(const_cast<ActorCritic<double>&>(before));
+  for (std::size_t i = 0; i < now.size(); ++i) {
+    INFO("parameter " << now[i].name);
+    const bool moved = !(now[i].flat() - old[i].flat()).isZero(0.0);
+    const bool dead = now[i].name.rfind("experts.", 0) == 0 &&
+                      now[i].name.find(".std") != std::string::npos;
+    // the estimators' fc_var of the terrain AE is unused by its loss
+    const bool unused = now[i].name.rfind("terrain_estimator.fc_var", 0) == 0;
+    CHECK(moved == !(dead || unused));
+  }
+  // the estimators' optimisers stepped once per minibatch, the main one too
+  CHECK(ppo.optimizer().step_count() == 4);
+  CHECK(ppo.state_estimator_optimizer().step_count() == 4);
+  CHECK(ppo.terrain_estimator_optimizer().step_count() == 4);
+}
+
+TEST_CASE("an update drawn from an Rng is reproducible and reports per-expert gate weights") {
+  const Json& c = golden("ppo.json")["update"]["cmoe"];
+  ActorCritic<float> a = fixture_model(c["config"]);
+  ActorCritic<float> b = a;
+  const RolloutStorage<float> st = storage_from(a, c);
+  CmoePpo<float> pa(a, config_from(c), st.size()), pb(b, config_from(c), st.size());
+  Rng ra(5), rb(5);
+  const PpoUpdateStats sa = pa.update(a, st, ra);
+  pb.update(b, st, rb);
+  auto ta = tensors(a);
+  auto tb = tensors(b);
+  for (std::size_t i = 0; i < ta.size(); ++i) CHECK(ta[i].flat() == tb[i].flat());
+  REQUIRE(sa.gate_weight_mean.size() == 3);
+  double sum = 0;
+  for (double w : sa.gate_weight_mean) {
+    CHECK(w > 0.0);
+    sum += w;
+  }
+  CHECK(sum == doctest::Approx(1.0).epsilon(1e-5));
+  CHECK(sa.clip_fraction >= 0.0);
+  CHECK(sa.clip_fraction <= 1.0);
+}
+
+TEST_CASE("non-finite rollout data skips steps instead of poisoning the parameters") {
+  const Json& c = golden("ppo.json")["update"]["cmoe"];
+  ActorCritic<float> m = fixture_model(c["config"]);
+  RolloutStorage<float> st = storage_from(m, c);
+  st.advantages(0, 3) = std::numeric_limits<float>::quiet_NaN();
+  st.actor_obs(0, 7) = std::numeric_limits<float>::infinity();
+  CmoePpo<float> ppo(m, config_from(c), st.size());
+  Rng rng(1);
+  const PpoUpdateStats s = ppo.update(m, st, rng);
+  CHECK_FALSE(s.status.ok());
+  CHECK(s.n_skipped >= 1);
+  for (const auto& t : tensors(m)) {
+    INFO("parameter " << t.name);
+    CHECK(t.flat().allFinite());
+  }
+}
+
+TEST_CASE("make_cmoe_ppo rejects what cannot work") {
+  const Json& c = golden("ppo.json")["update"]["base"];
+  ActorCritic<float> m = fixture_model(c["config"]);
+  PpoConfig cfg = config_from(c);
+  cfg.n_minibatches = 1000;
+  auto r = make_cmoe_ppo(m, cfg, 4);
+  REQUIRE_FALSE(r.ok());
+  CHECK(r.error().message().find("n_minibatches") != std::string::npos);
+  cfg = config_from(c);
+  cfg.learning_rate = -1;
+  CHECK_FALSE(make_cmoe_ppo(m, cfg, 4).ok());
+  CHECK_FALSE(make_cmoe_ppo(m, config_from(c), 0).ok());
+  EnvSpec spec{4, m.layout().actor_size + 1, m.layout().critic_size, m.n_actions()};
+  const Status s = validate_env_for(m, spec);
+  REQUIRE_FALSE(s.ok());
+  CHECK(s.error().message().find("n_actor_obs") != std::string::npos);
+}
