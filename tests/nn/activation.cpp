@@ -8,6 +8,10 @@
 
 #include <doctest/doctest.h>
 
+#include <cmath>
+#include <limits>
+#include <string>
+
 using namespace cmoe;
 using namespace cmoe::test;
 
@@ -65,4 +69,31 @@ TEST_CASE("activation names round-trip and unknown names are refused") {
   Activation out = Activation::Tanh;
   CHECK_FALSE(activation_from_string("gelu", out));
   CHECK(out == Activation::Tanh);
+}
+
+TEST_CASE("activations propagate NaN and keep the branch form's values, vectorised or not") {
+  // sizes that exercise full SIMD packets and the scalar tail
+  for (Index n : {1, 7, 16, 37}) {
+    Vector<float> z(n);
+    for (Index i = 0; i < n; ++i) z(i) = static_cast<float>(i % 5) - 2.5f + 0.1f * static_cast<float>(i);
+    z(n / 2) = std::numeric_limits<float>::quiet_NaN();
+    for (const auto& entry : kActs) {
+      INFO("activation " << std::string(entry.first) << ", n " << n);
+      Vector<float> y = z;
+      activate(entry.second, y);
+      CHECK(std::isnan(y(n / 2)));
+      for (Index i = 0; i < n; ++i) {
+        if (i == n / 2) continue;
+        const float x = z(i);
+        const float want = entry.second == Activation::ELU    ? (x > 0 ? x : std::exp(x) - 1.0f)
+                           : entry.second == Activation::ReLU ? (x > 0 ? x : 0.0f)
+                                                              : std::tanh(x);
+        CHECK(y(i) == doctest::Approx(want).epsilon(1e-6));
+        if (x > 0 && entry.second != Activation::Tanh) CHECK(y(i) == x);  // exact on the linear side
+      }
+      Vector<float> dz(n);
+      activation_backward(entry.second, y, Vector<float>::Ones(n), dz);
+      CHECK(std::isnan(dz(n / 2)) == (entry.second != Activation::ReLU));
+    }
+  }
 }

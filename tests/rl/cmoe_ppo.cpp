@@ -224,3 +224,44 @@ TEST_CASE("make_cmoe_ppo rejects what cannot work") {
   REQUIRE_FALSE(s.ok());
   CHECK(s.error().message().find("n_actor_obs") != std::string::npos);
 }
+
+TEST_CASE("update refuses a storage, model or permutation it was not made for") {
+  const Json& c = golden("ppo.json")["update"]["cmoe"];
+  ActorCritic<float> m = fixture_model(c["config"]);
+  RolloutStorage<float> st = storage_from(m, c);
+  CmoePpo<float> ppo(m, config_from(c), st.size());
+  Rng rng(1);
+  const ActorCritic<float> before = m;
+  auto unchanged = [&] {
+    auto a = tensors(m);
+    auto b = tensors(const_cast<ActorCritic<float>&>(before));
+    for (std::size_t i = 0; i < a.size(); ++i)
+      if (a[i].flat() != b[i].flat()) return false;
+    return true;
+  };
+  {
+    RolloutStorage<float> half = st;
+    half.step = 2;  // not full
+    const PpoUpdateStats s = ppo.update(m, half, rng);
+    REQUIRE_FALSE(s.status.ok());
+    CHECK(s.status.error().message().find("storage/step") != std::string::npos);
+  }
+  {
+    const Json& b = golden("ppo.json")["update"]["vanilla_moe"];
+    ActorCritic<float> other = fixture_model(b["config"]);
+    const PpoUpdateStats s = ppo.update(other, st, rng);
+    CHECK_FALSE(s.status.ok());
+  }
+  {
+    std::vector<Index> perm(static_cast<std::size_t>(st.size()), 0);  // repeated index
+    const FixtureNoise<float> noise(c["noise"]);
+    const PpoUpdateStats s = ppo.update(m, st, perm, noise.source());
+    REQUIRE_FALSE(s.status.ok());
+    CHECK(s.status.error().message().find("permutation") != std::string::npos);
+  }
+  {
+    CmoePpo<float> empty;
+    CHECK_FALSE(empty.update(m, st, rng).status.ok());
+  }
+  CHECK(unchanged());
+}

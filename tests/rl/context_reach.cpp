@@ -2,6 +2,7 @@
 #include "cmoe/rl/context_reach.hpp"
 
 #include "cmoe/rl/cmoe_ppo.hpp"
+#include "cmoe/rl/runner.hpp"
 
 #include <doctest/doctest.h>
 
@@ -114,4 +115,27 @@ TEST_CASE("ContextReachConfig validation") {
   c = {};
   c.height_noise = std::numeric_limits<double>::infinity();
   CHECK_FALSE(validate(c).ok());
+}
+
+TEST_CASE("checked construction of the task and the runner") {
+  ContextReachConfig c;
+  c.n_envs = 0;
+  auto bad = make_context_reach<float>(c);
+  REQUIRE_FALSE(bad.ok());
+  CHECK(bad.error().message().find("n_envs") != std::string::npos);
+  c.n_envs = 4;
+  auto env = make_context_reach<float>(c);
+  REQUIRE(env.ok());
+  Rng rng(3);
+  ActorCriticConfig pc = context_reach_policy(PolicyVariant::VanillaMoE, c);
+  ActorCritic<float> m = make_actor_critic<float>(pc, rng);
+  CHECK(make_on_policy_runner(m, env.value(), official_ppo_config()).ok());
+  PpoConfig ppo;
+  ppo.n_minibatches = 0;
+  CHECK_FALSE(make_on_policy_runner(m, env.value(), ppo).ok());
+  // a model of another task does not fit
+  ActorCritic<float> other(official_config(PolicyVariant::VanillaMoE));
+  auto r = make_on_policy_runner(other, env.value(), official_ppo_config());
+  REQUIRE_FALSE(r.ok());
+  CHECK(r.error().message().find("n_actor_obs") != std::string::npos);
 }

@@ -54,7 +54,14 @@ CMOE_REALTIME void activate(Activation a, Eigen::MatrixBase<Derived>& z) noexcep
   switch (a) {
     case Activation::Identity: break;
     case Activation::ReLU: arr = arr.max(S(0)); break;
-    case Activation::ELU: arr = (arr > S(0)).select(arr, arr.exp() - S(1)); break;
+    // max(z, 0) + (exp(min(z, 0)) - 1) equals the branch form exactly (for z > 0 it adds
+    // exp(0) - 1 = 0) and vectorises, where Eigen 3.4's select() runs a scalar exp per element.
+    // Eigen's max/min return their left operand when it is NaN (as std::max does), so NaN
+    // propagates.
+    case Activation::ELU:
+      arr = arr.max(S(0)) +
+            (arr.min(S(0)).exp() - S(1));
+      break;
     case Activation::Tanh: arr = arr.tanh(); break;
   }
 }
@@ -80,7 +87,8 @@ CMOE_REALTIME void activation_backward(Activation a, const Eigen::MatrixBase<Der
   switch (a) {
     case Activation::Identity: dza = dya; break;
     case Activation::ReLU: dza = (ya > S(0)).select(dya, S(0)); break;
-    case Activation::ELU: dza = (ya > S(0)).select(dya, dya * (ya + S(1))); break;
+    // a'(y) = 1 for y > 0, y + 1 otherwise: min(y, 0) + 1 in both cases, vectorised
+    case Activation::ELU: dza = dya * (ya.min(S(0)) + S(1)); break;
     case Activation::Tanh: dza = dya * (S(1) - ya.square()); break;
   }
 }

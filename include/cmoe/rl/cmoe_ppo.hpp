@@ -160,6 +160,7 @@ class CmoePpo {
   /// from `rng`: the permutation first, then per minibatch the policy, state-estimator and
   /// contrastive noise (of `config.latent_noise`'s kind).
   PpoUpdateStats update(ActorCritic<S>& m, const RolloutStorage<S>& storage, Rng& rng) {
+    if (perm_.empty()) return not_made();
     random_permutation(rng, perm_);
     const ReparamNoise kind = config_.latent_noise;
     return run(m, storage, [&rng, kind](LatentDraw, Index, Index, MatrixRef<S> eps) {
@@ -170,15 +171,59 @@ class CmoePpo {
   /// One update with the caller's permutation (of 0 .. n_minibatches m - 1) and noise.
   PpoUpdateStats update(ActorCritic<S>& m, const RolloutStorage<S>& storage,
                         const std::vector<Index>& permutation, const LatentNoiseSource<S>& noise) {
-    CMOE_ASSERT(permutation.size() == perm_.size(), "CmoePpo::update: permutation size");
+    if (perm_.empty()) return not_made();
+    const Index n = static_cast<Index>(perm_.size());
+    std::vector<char> seen(perm_.size(), 0);
+    for (Index i : permutation)
+      if (i < 0 || i >= n || seen[static_cast<std::size_t>(i)]++ != 0 ||
+          permutation.size() != perm_.size()) {
+        PpoUpdateStats bad;
+        bad.status = make_error(ErrorCode::InvalidArgument, "permutation",
+                                "a permutation of 0 .. " + std::to_string(n - 1),
+                                "size " + std::to_string(permutation.size()) + " or a repeated/out-of-range index");
+        bad.learning_rate = lr_;
+        return bad;
+      }
     perm_ = permutation;
     return run(m, storage, noise);
   }
 
  private:
+  PpoUpdateStats not_made() const {
+    PpoUpdateStats bad;
+    bad.status = make_error(ErrorCode::InvalidArgument, "CmoePpo", "a trainer made for a model",
+                            "a default-constructed trainer");
+    return bad;
+  }
+
+  // The storage and the model must be the ones this trainer was made for.
+  Status check(ActorCritic<S>& m, const RolloutStorage<S>& st) {
+    const ObservationLayout L = m.layout();
+    auto bad = [](const char* what, Index want, Index got) {
+      return make_error(ErrorCode::InvalidArgument, what, std::to_string(want), std::to_string(got),
+                        "CmoePpo::update: the storage or model differs from the one it was made for");
+    };
+    if (st.size() != batch_) return bad("storage/size", batch_, st.size());
+    if (!st.full()) return bad("storage/step", st.n_steps, st.step);
+    if (st.n_actor_obs() != L.actor_size) return bad("storage/n_actor_obs", L.actor_size, st.n_actor_obs());
+    if (st.n_critic_obs() != L.critic_size)
+      return bad("storage/n_critic_obs", L.critic_size, st.n_critic_obs());
+    if (st.n_actions() != m.n_actions()) return bad("storage/n_actions", m.n_actions(), st.n_actions());
+    if (obs_.rows() != L.actor_size || !adam_.matches(detail::policy_tensors(tensors(m)),
+                                                      detail::policy_tensors(tensors(grad_))))
+      return make_error(ErrorCode::InvalidArgument, "model", "the model the trainer was made for",
+                        "a model of another layout");
+    return {};
+  }
+
   template <class Noise>
   PpoUpdateStats run(ActorCritic<S>& m, const RolloutStorage<S>& st, const Noise& noise) {
-    CMOE_ASSERT(st.size() == batch_, "CmoePpo::update: storage size differs from batch_size");
+    if (Status s = check(m, st); !s) {
+      PpoUpdateStats bad;
+      bad.status = s;
+      bad.learning_rate = lr_;
+      return bad;
+    }
     const PpoConfig& c = config_;
     const ObservationLayout L = m.layout();
     const bool has_te = m.config.has_terrain_estimator(), has_c = m.config.has_contrastive();

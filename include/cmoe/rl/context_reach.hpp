@@ -284,4 +284,11 @@ class ContextReach final : public VecEnv<S> {
   Vector<S> frame_scale_;
 };
 
+/// A checked ContextReach.
+template <class S>
+Result<ContextReach<S>> make_context_reach(const ContextReachConfig& c) {
+  if (Status s = validate(c); !s) return s.error();
+  return ContextReach<S>(c);
+}
+
 }  // namespace cmoe

@@ -24,6 +24,7 @@
 
 #include <chrono>  // steady_clock
 #include <limits>  // numeric_limits
+#include <string>  // to_string
 #include <vector>  // vector
 
 namespace cmoe {
@@ -146,5 +147,20 @@ class OnPolicyRunner {
   bool started_ = false;
   Index iterations_ = 0;
 };
+
+/// A checked runner: the config and the model validate and the env fits the model.
+template <class S>
+Result<OnPolicyRunner<S>> make_on_policy_runner(ActorCritic<S>& model, VecEnv<S>& env,
+                                                const PpoConfig& config) {
+  if (Status s = validate(config); !s) return s.error();
+  if (Status s = validate(model.config); !s) return s.error();
+  if (Status s = validate_env_for(model, env.spec()); !s) return s.error();
+  const Index batch = env.spec().n_envs * config.n_steps;
+  if (batch < config.n_minibatches)
+    return make_error(ErrorCode::InvalidArgument, "n_minibatches",
+                      "at most n_envs x n_steps = " + std::to_string(batch),
+                      std::to_string(config.n_minibatches));
+  return OnPolicyRunner<S>(model, env, config);
+}
 
 }  // namespace cmoe
