@@ -1,2 +1,3 @@
 # SPDX-License-Identifier: BSD-3-Clause
 add_subdirectory(policy_inference)
+add_subdirectory(train_ppo)

@@ -110,8 +110,37 @@ class Exporter(unittest.TestCase):
             self.assertEqual(cfg["observation"]["height_rows"], 5)
 
 
+def same_fixture(test, a, b, path):
+    """Structure, strings and integers equal; floats equal to 1e-5 relative (plus 1e-7 absolute;
+    a tensor's data relative to its largest value), because the last bits of torch's float32 results depend on the BLAS it runs on (Debian's
+    reference BLAS or OpenBLAS)."""
+    if isinstance(b, dict):
+        test.assertIsInstance(a, dict, path)
+        test.assertEqual(sorted(a.keys()), sorted(b.keys()), path)
+        for k in b:
+            same_fixture(test, a[k], b[k], path + "/" + k)
+    elif isinstance(b, list):
+        test.assertIsInstance(a, list, path)
+        test.assertEqual(len(a), len(b), path)
+        if b and all(isinstance(y, float) for y in b):
+            # a tensor's data: measured against the tensor's scale, as the C++ tests do
+            scale = max(abs(y) for y in b)
+            worst = max(abs(x - y) for x, y in zip(a, b))
+            if worst > 1e-7 + 1e-5 * scale:
+                test.fail("%s: max difference %g at scale %g" % (path, worst, scale))
+            return
+        for i, (x, y) in enumerate(zip(a, b)):
+            same_fixture(test, x, y, path + "/" + str(i))
+    elif isinstance(b, float) and not isinstance(b, bool):
+        test.assertIsInstance(a, (int, float), path)
+        if abs(a - b) > 1e-7 + 1e-5 * abs(b):
+            test.fail("%s: %r != %r" % (path, a, b))
+    else:
+        test.assertEqual(a, b, path)
+
+
 class Fixtures(unittest.TestCase):
-    """The committed fixtures are exactly what the generators write."""
+    """The committed fixtures are what the generators write (floats to 1e-5 relative)."""
 
     def regenerate(self, script, names):
         with tempfile.TemporaryDirectory() as d:
@@ -121,7 +150,7 @@ class Fixtures(unittest.TestCase):
             subprocess.run(args, check=True, stdout=subprocess.DEVNULL)
             for n in names:
                 with open(os.path.join(d, n)) as a, open(os.path.join(ROOT, "tests", "golden", n)) as b:
-                    self.assertEqual(json.load(a), json.load(b), n)
+                    same_fixture(self, json.load(a), json.load(b), n)
 
     def test_nn_fixture(self):
         self.regenerate("make_nn_golden.py", ["nn.json"])
