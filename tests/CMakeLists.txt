@@ -48,6 +48,11 @@ add_executable(cmoe_tests
   rl/ppo.cpp
   rl/rollout_storage.cpp
   rl/runner.cpp
+  terrain/elevation_map.cpp
+  terrain/generators.cpp
+  terrain/height_noise.cpp
+  terrain/heightfield.cpp
+  terrain/image.cpp
   tools/cmoe_run.cpp)
 target_link_libraries(cmoe_tests PRIVATE cmoe::cmoe cmoe_dev_options doctest::doctest)
 target_compile_definitions(cmoe_tests PRIVATE

@@ -12,4 +12,5 @@
 #include "cmoe/nn.hpp"
 #include "cmoe/policy.hpp"
 #include "cmoe/rl.hpp"
+#include "cmoe/terrain.hpp"
 #include "cmoe/version.hpp"

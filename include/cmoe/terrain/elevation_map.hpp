@@ -1,0 +1,107 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+
+/// \file
+/// The robot-centric elevation map: rows x cols points (11 x 7 by default) at
+/// x = x_min + ix dx, y = y_min + iy dy in the robot's frame (x -0.1 ... 0.9, y -0.3 ... 0.3,
+/// 0.1 m), flattened x outer (index ix cols + iy), as the authors' meshgrid 'ij'.
+///
+/// A point's world position is base_xy + R(yaw_used) p + offset, where yaw_used is the robot's
+/// yaw plus the map's yaw noise (`YawAlignment::RobotYawPlusNoise`), or the yaw noise alone
+/// (`YawAlignment::NoiseOnly`, what the authors' code does: their scan points are rotated by a
+/// quaternion that holds only the noise), and offset the per-episode xy offset noise. The value is
+/// the terrain height there (`HeightFrame::Absolute`, the authors' code) or legged_gym's relative
+/// form clip(base_z - base_offset - h, -relative_clip, relative_clip)
+/// (`HeightFrame::RelativeToBase`); the observation then scales it (x 5).
+
+#include "cmoe/core/config.hpp"
+#include "cmoe/core/status.hpp"
+#include "cmoe/core/types.hpp"
+#include "cmoe/terrain/heightfield.hpp"
+
+#include <algorithm>  // clamp
+#include <cmath>      // cos, sin, isfinite
+#include <string>     // to_string
+
+namespace cmoe {
+
+enum class HeightFrame {
+  Absolute,        ///< world z of the terrain (the authors' code)
+  RelativeToBase,  ///< clip(base_z - base_offset - h) (legged_gym)
+};
+
+enum class YawAlignment {
+  NoiseOnly,          ///< the points turn by the yaw noise only (the authors' code)
+  RobotYawPlusNoise,  ///< the points turn with the robot (robot yaw + noise)
+};
+
+struct ElevationMapConfig {
+  Index rows = 11;  ///< along x (outer index)
+  Index cols = 7;   ///< along y
+  double x_min = -0.1;
+  double y_min = -0.3;
+  double dx = 0.1;
+  double dy = 0.1;
+  HeightFrame frame = HeightFrame::Absolute;
+  YawAlignment yaw = YawAlignment::NoiseOnly;
+  HeightReadout readout = HeightReadout::Mean4;  ///< the authors' scan read-out
+  double base_offset = 0.5;    ///< RelativeToBase
+  double relative_clip = 1.0;  ///< RelativeToBase
+  Index size() const noexcept { return rows * cols; }
+};
+
+inline Status validate(const ElevationMapConfig& c) {
+  if (c.rows < 1 || c.cols < 1 || c.rows * c.cols > 100000)
+    return make_error(ErrorCode::OutOfRange, "rows x cols", "in [1, 100000]",
+                      std::to_string(c.rows) + " x " + std::to_string(c.cols), "ElevationMapConfig");
+  for (double v : {c.x_min, c.y_min, c.base_offset})
+    if (!std::isfinite(v))
+      return make_error(ErrorCode::NonFinite, "x_min/y_min/base_offset", "finite", "non-finite",
+                        "ElevationMapConfig");
+  if (!(c.dx > 0.0 && c.dy > 0.0 && std::isfinite(c.dx) && std::isfinite(c.dy)))
+    return make_error(ErrorCode::OutOfRange, "dx/dy", "> 0", std::to_string(c.dx), "ElevationMapConfig");
+  if (!(c.relative_clip > 0.0))
+    return make_error(ErrorCode::OutOfRange, "relative_clip", "> 0", std::to_string(c.relative_clip),
+                      "ElevationMapConfig");
+  return {};
+}
+
+/// Where the map is taken: the robot's base position and yaw, and the map's noise (the
+/// per-episode xy offset and yaw noise of height_noise.hpp, zero for a clean map).
+struct MapPose {
+  double x = 0, y = 0, z = 0;  ///< base position (world)
+  double yaw = 0;              ///< robot yaw (rad)
+  double yaw_noise = 0;        ///< added to (or used instead of) the yaw
+  double offset_x = 0, offset_y = 0;
+};
+
+/// World xy of map point (ix, iy).
+inline void map_point_world(const ElevationMapConfig& c, const MapPose& p, Index ix, Index iy,
+                            double& wx, double& wy) noexcept {
+  const double lx = c.x_min + static_cast<double>(ix) * c.dx;
+  const double ly = c.y_min + static_cast<double>(iy) * c.dy;
+  const double yaw = (c.yaw == YawAlignment::RobotYawPlusNoise ? p.yaw : 0.0) + p.yaw_noise;
+  const double cs = std::cos(yaw), sn = std::sin(yaw);
+  wx = p.x + cs * lx - sn * ly + p.offset_x;
+  wy = p.y + sn * lx + cs * ly + p.offset_y;
+}
+
+/// Samples the map into `out` (rows cols values, x outer), unscaled (metres).
+CMOE_REALTIME inline void sample_elevation_map(const Heightfield& h, const ElevationMapConfig& c,
+                                               const MapPose& p, VectorRef<float> out) noexcept {
+  CMOE_ASSERT(out.size() == c.size(), "sample_elevation_map: output size");
+  for (Index ix = 0; ix < c.rows; ++ix)
+    for (Index iy = 0; iy < c.cols; ++iy) {
+      double wx = 0, wy = 0;
+      map_point_world(c, p, ix, iy, wx, wy);
+      const float z = height_at(h, wx, wy, c.readout);
+      float v = z;
+      if (c.frame == HeightFrame::RelativeToBase) {
+        const double r = p.z - c.base_offset - static_cast<double>(z);
+        v = static_cast<float>(std::clamp(std::isfinite(r) ? r : 0.0, -c.relative_clip, c.relative_clip));
+      }
+      out(ix * c.cols + iy) = v;
+    }
+}
+
+}  // namespace cmoe

@@ -1,0 +1,85 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "cmoe/terrain/elevation_map.hpp"
+
+#include <doctest/doctest.h>
+
+#include <cmath>
+
+using namespace cmoe;
+
+namespace {
+constexpr double kHalfPi = 1.57079632679489661923;
+}
+
+namespace {
+// a plane h = a x + b y on a fine grid around the origin (bilinear reads it exactly)
+Heightfield plane(double a, double b) {
+  Heightfield h = make_heightfield(201, 201, 0.05, -5.0, -5.0);
+  for (Index i = 0; i < h.nx(); ++i)
+    for (Index j = 0; j < h.ny(); ++j)
+      h.heights(i, j) = static_cast<float>(a * h.world_x(i) + b * h.world_y(j));
+  return h;
+}
+}  // namespace
+
+TEST_CASE("elevation map: layout, x outer, and the absolute frame") {
+  const Heightfield h = plane(1.0, 0.0);  // h = x
+  ElevationMapConfig c;
+  c.readout = HeightReadout::Bilinear;
+  MapPose p;
+  p.x = 1.0;
+  p.y = 0.5;
+  Vector<float> out(c.size());
+  sample_elevation_map(h, c, p, out);
+  REQUIRE(out.size() == 77);
+  for (Index ix = 0; ix < 11; ++ix)
+    for (Index iy = 0; iy < 7; ++iy)
+      CHECK(out(ix * 7 + iy) == doctest::Approx(1.0 + (-0.1 + 0.1 * ix)).epsilon(1e-5));
+}
+
+TEST_CASE("elevation map: yaw alignment and offsets") {
+  const Heightfield h = plane(1.0, 0.0);  // h = x
+  ElevationMapConfig c;
+  c.readout = HeightReadout::Bilinear;
+  MapPose p;
+  p.yaw = kHalfPi;  // facing +y
+  Vector<float> out(c.size());
+  // the authors' NoiseOnly: the points do not turn with the robot, h still follows local x
+  c.yaw = YawAlignment::NoiseOnly;
+  sample_elevation_map(h, c, p, out);
+  CHECK(out(10 * 7 + 3) == doctest::Approx(0.9).epsilon(1e-5));
+  // with the robot's yaw, local x is world y: h = world x = -local y
+  c.yaw = YawAlignment::RobotYawPlusNoise;
+  sample_elevation_map(h, c, p, out);
+  for (Index ix = 0; ix < 11; ++ix)
+    for (Index iy = 0; iy < 7; ++iy)
+      CHECK(out(ix * 7 + iy) == doctest::Approx(-(-0.3 + 0.1 * iy)).epsilon(1e-4));
+  // yaw noise alone turns the NoiseOnly map the same way
+  c.yaw = YawAlignment::NoiseOnly;
+  p.yaw = 0.0;
+  p.yaw_noise = kHalfPi;
+  sample_elevation_map(h, c, p, out);
+  CHECK(out(0 * 7 + 0) == doctest::Approx(0.3).epsilon(1e-4));
+  // an xy offset shifts every point
+  p.yaw_noise = 0.0;
+  p.offset_x = 0.05;
+  sample_elevation_map(h, c, p, out);
+  CHECK(out(0) == doctest::Approx(-0.05).epsilon(1e-4));
+}
+
+TEST_CASE("elevation map: the relative frame clips") {
+  const Heightfield h = plane(0.0, 0.0);
+  ElevationMapConfig c;
+  c.frame = HeightFrame::RelativeToBase;
+  MapPose p;
+  p.z = 0.8;
+  Vector<float> out(c.size());
+  sample_elevation_map(h, c, p, out);
+  CHECK(out(5) == doctest::Approx(0.3));  // 0.8 - 0.5 - 0
+  p.z = 3.0;
+  sample_elevation_map(h, c, p, out);
+  CHECK(out(5) == doctest::Approx(1.0));  // clipped
+  CHECK(validate(c).ok());
+  c.dx = 0;
+  CHECK_FALSE(validate(c).ok());
+}
