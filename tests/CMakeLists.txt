@@ -41,8 +41,12 @@ add_executable(cmoe_tests
   policy/observation.cpp
   io/model_file.cpp
   io/policy_formats.cpp
+  io/reward_formats.cpp
   realtime/alloc.cpp
   rl/cmoe_ppo.cpp
+  reward/terms.cpp
+  robot/description.cpp
+  robot/robot_state.cpp
   rl/context_reach.cpp
   rl/gae.cpp
   rl/ppo.cpp

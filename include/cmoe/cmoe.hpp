@@ -12,5 +12,7 @@
 #include "cmoe/nn.hpp"
 #include "cmoe/policy.hpp"
 #include "cmoe/rl.hpp"
+#include "cmoe/reward.hpp"
+#include "cmoe/robot.hpp"
 #include "cmoe/terrain.hpp"
 #include "cmoe/version.hpp"

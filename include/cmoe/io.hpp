@@ -10,4 +10,5 @@
 #include "cmoe/io/model_file.hpp"
 #include "cmoe/io/nn_formats.hpp"
 #include "cmoe/io/policy_formats.hpp"
+#include "cmoe/io/reward_formats.hpp"
 #include "cmoe/io/tensor.hpp"
