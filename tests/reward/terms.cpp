@@ -139,9 +139,9 @@ TEST_CASE("the reward set: the paper's weights times dt, conditional feet edge, 
       {RewardTerm::DofAcc, -2.5e-7}, {RewardTerm::DofVel, -5.0e-4}, {RewardTerm::Torques, -1.0e-5},
       {RewardTerm::ActionRate, -0.3}, {RewardTerm::DofPosLimits, -2.0}, {RewardTerm::DofVelLimits, -1.0},
       {RewardTerm::TorqueLimits, -1.0}, {RewardTerm::FeetEdge, -1.0}};
-  for (const auto& [t, w] : table) {
-    INFO(std::string(to_string(t)));
-    CHECK(set.weight(t) == w);
+  for (const auto& entry : table) {  // no structured binding: clang 14 cannot capture one in INFO
+    INFO(std::string(to_string(entry.first)));
+    CHECK(set.weight(entry.first) == entry.second);
   }
   RobotState s = standing();
   s.base_position = {0, 0, 0.75 + 0.035};
