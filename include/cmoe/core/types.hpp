@@ -11,15 +11,20 @@
 // GCC 12 reports false "(may be) used uninitialized" warnings inside its own AVX-512 intrinsics
 // when Eigen's packet code is inlined (GCC bug 105593, fixed in GCC 13); the locations are in
 // the intrinsic headers, which this keeps quiet without touching the warning elsewhere.
+// CMOE_EIGEN_INCLUDE_BEGIN / _END bracket any Eigen include (other modules use them too).
 #if defined(__GNUC__) && !defined(__clang__) && __GNUC__ < 13
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#pragma GCC diagnostic ignored "-Wuninitialized"
-#include <Eigen/Core>
-#pragma GCC diagnostic pop
+#define CMOE_EIGEN_INCLUDE_BEGIN                                  \
+  _Pragma("GCC diagnostic push")                                  \
+  _Pragma("GCC diagnostic ignored \"-Wmaybe-uninitialized\"")     \
+  _Pragma("GCC diagnostic ignored \"-Wuninitialized\"")
+#define CMOE_EIGEN_INCLUDE_END _Pragma("GCC diagnostic pop")
 #else
-#include <Eigen/Core>
+#define CMOE_EIGEN_INCLUDE_BEGIN
+#define CMOE_EIGEN_INCLUDE_END
 #endif
+CMOE_EIGEN_INCLUDE_BEGIN
+#include <Eigen/Core>
+CMOE_EIGEN_INCLUDE_END
 
 namespace cmoe {
 

@@ -376,7 +376,7 @@ class CmoePpo {
 
   void estimator_step(Adam<S>& opt, const TensorList<S>& p, const TensorList<S>& g, double loss,
                       PpoUpdateStats& stats) {
-    const double norm = clip_grad_norm(g, c_est_norm());
+    const double norm = clip_grad_norm(g, config_.estimator_max_grad_norm);
     if (std::isfinite(loss) && std::isfinite(norm)) {
       opt.options.lr = lr_;
       opt.step(p, g);
@@ -385,7 +385,6 @@ class CmoePpo {
                                 "non-finite", "estimator step skipped");
     }
   }
-  double c_est_norm() const noexcept { return config_.estimator_max_grad_norm; }
 
   PpoConfig config_;
   double lr_ = 1e-3;

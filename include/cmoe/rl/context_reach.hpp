@@ -141,6 +141,7 @@ class ContextReach final : public VecEnv<S> {
     envs_.resize(n);
     history_ = Matrix<S>::Zero(L_.history_size, c.n_envs);
     frame_scale_ = frame_scales(L_).template cast<S>();
+    frame_ = Vector<S>::Zero(L_.frame_size);
   }
 
   EnvSpec spec() const override {
@@ -233,7 +234,8 @@ class ContextReach final : public VecEnv<S> {
   void write_observations(Index e, Rng& rng, EnvBuffers<S>& out, bool new_episode) {
     const Env& s = envs_[static_cast<std::size_t>(e)];
     const Index F = L_.frame_size, H = c_.history, n_h = L_.n_heights;
-    Vector<S> frame = Vector<S>::Zero(F);
+    auto frame = frame_.head(F);
+    frame.setZero();
     Index at = 0;
     frame(at++) = static_cast<S>(s.command[0]);
     frame(at++) = static_cast<S>(s.command[1]);
@@ -282,6 +284,7 @@ class ContextReach final : public VecEnv<S> {
   std::vector<Env> envs_;
   Matrix<S> history_;  ///< (history_size x n_envs)
   Vector<S> frame_scale_;
+  Vector<S> frame_;  ///< scratch for one frame
 };
 
 /// A checked ContextReach.

@@ -16,15 +16,9 @@
 #include "cmoe/core/config.hpp"
 #include "cmoe/core/types.hpp"
 
-#if defined(__GNUC__) && !defined(__clang__) && __GNUC__ < 13
-#pragma GCC diagnostic push  // GCC bug 105593, as in core/types.hpp
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#pragma GCC diagnostic ignored "-Wuninitialized"
+CMOE_EIGEN_INCLUDE_BEGIN  // GCC bug 105593, see core/types.hpp
 #include <Eigen/Geometry>
-#pragma GCC diagnostic pop
-#else
-#include <Eigen/Geometry>
-#endif
+CMOE_EIGEN_INCLUDE_END
 
 #include <cmath>   // atan2
 #include <vector>  // vector

@@ -118,11 +118,11 @@ inline EpisodeMapNoise draw_episode_map_noise(const HeightNoiseConfig& c, Rng& r
 }
 
 namespace detail {
-// max and min of map (rows x cols) over the window around (i, j), or the whole map (k = 0)
+// max and min of map (rows x cols) over the (2k + 1)^2 window around (i, j), k >= 1
 inline void window_extrema(const Vector<float>& m, Index rows, Index cols, Index i, Index j,
                            Index k, float& hi, float& lo) noexcept {
-  const Index i0 = k > 0 ? std::max<Index>(0, i - k) : 0, i1 = k > 0 ? std::min(rows - 1, i + k) : rows - 1;
-  const Index j0 = k > 0 ? std::max<Index>(0, j - k) : 0, j1 = k > 0 ? std::min(cols - 1, j + k) : cols - 1;
+  const Index i0 = std::max<Index>(0, i - k), i1 = std::min(rows - 1, i + k);
+  const Index j0 = std::max<Index>(0, j - k), j1 = std::min(cols - 1, j + k);
   hi = m(i0 * cols + j0);
   lo = hi;
   for (Index a = i0; a <= i1; ++a)
@@ -140,9 +140,11 @@ inline Index apply_salt_pepper(VectorRef<float> map, Index rows, Index cols, con
   CMOE_ASSERT(map.size() == rows * cols, "apply_salt_pepper: map size");
   if (c.salt_pepper == SaltPepperMode::None || map.size() == 0) return 0;
   const Vector<float> clean = map;
+  const float map_hi = clean.maxCoeff(), map_lo = clean.minCoeff();
   auto replace = [&](Index idx, bool up) {
-    float hi = 0, lo = 0;
-    detail::window_extrema(clean, rows, cols, idx / cols, idx % cols, c.local_window, hi, lo);
+    float hi = map_hi, lo = map_lo;
+    if (c.local_window > 0)
+      detail::window_extrema(clean, rows, cols, idx / cols, idx % cols, c.local_window, hi, lo);
     const double spread = std::max(static_cast<double>(hi) - lo, c.min_spread);
     map(idx) = static_cast<float>(up ? rng.uniform(hi, hi + spread) : rng.uniform(lo - spread, lo));
   };
