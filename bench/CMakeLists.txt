@@ -35,3 +35,8 @@ endif()
 add_executable(bench_ppo_learning bench_ppo_learning.cpp)
 target_link_libraries(bench_ppo_learning PRIVATE cmoe::cmoe cmoe_dev_options)
 target_include_directories(bench_ppo_learning PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+
+# the kinematic harness: environment steps per second
+add_executable(bench_harness bench_harness.cpp)
+target_link_libraries(bench_harness PRIVATE cmoe::cmoe cmoe_dev_options)
+target_include_directories(bench_harness PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -52,6 +52,9 @@ add_executable(cmoe_tests
   rl/ppo.cpp
   rl/rollout_storage.cpp
   rl/runner.cpp
+  sim/kinematic_harness.cpp
+  sim/locomotion_task.cpp
+  sim/vec_env.cpp
   terrain/elevation_map.cpp
   terrain/generators.cpp
   terrain/height_noise.cpp
@@ -72,6 +75,19 @@ if(CMOE_SANITIZE)
   target_compile_definitions(cmoe_tests PRIVATE CMOE_NO_ALLOC_COUNTER)
 endif()
 doctest_discover_tests(cmoe_tests)
+
+# ---- the benchmark tool: a short run writes its JSON; bad arguments are refused ----
+if(TARGET cmoe_benchmark)
+  add_test(NAME tool_cmoe_benchmark
+           COMMAND cmoe_benchmark --controller zero --robots 8 --seconds 2 --terrains gap,hurdle
+                   --json ${CMOE_TEST_TMP_DIR}/benchmark.json)
+  add_test(NAME tool_cmoe_benchmark_bad_terrain
+           COMMAND cmoe_benchmark --controller zero --terrains lava)
+  set_tests_properties(tool_cmoe_benchmark_bad_terrain PROPERTIES WILL_FAIL TRUE)
+  add_test(NAME tool_cmoe_benchmark_bad_model
+           COMMAND cmoe_benchmark ${CMOE_TEST_TMP_DIR}/no_such_model.json)
+  set_tests_properties(tool_cmoe_benchmark_bad_model PROPERTIES WILL_FAIL TRUE)
+endif()
 
 # ---- Eigen's own allocation guard on the real-time paths ----
 add_executable(cmoe_tests_no_malloc realtime/no_malloc.cpp)

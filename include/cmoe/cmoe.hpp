@@ -14,5 +14,6 @@
 #include "cmoe/rl.hpp"
 #include "cmoe/reward.hpp"
 #include "cmoe/robot.hpp"
+#include "cmoe/sim.hpp"
 #include "cmoe/terrain.hpp"
 #include "cmoe/version.hpp"

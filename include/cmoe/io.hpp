@@ -5,6 +5,7 @@
 /// io/: model files (JSON and MessagePack) with strict validation. The only area that
 /// includes nlohmann/json.
 
+#include "cmoe/io/benchmark_formats.hpp"
 #include "cmoe/io/document.hpp"
 #include "cmoe/io/fields.hpp"
 #include "cmoe/io/model_file.hpp"

@@ -1,0 +1,245 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+
+/// \file
+/// The paper's benchmark on the kinematic harness: per terrain a 3 m x 18 m runway, a forward
+/// command of 0.8 m/s for 20 s, at least 500 robots; the success rate with a 95 % Wilson
+/// interval, the mean travel distance (forward progress) and the mean speed.
+///
+/// What the paper leaves open is a parameter here, stated in every report: the runway's
+/// difficulty; the spawn spread; the number of runway variants the robots are spread over (the
+/// features' random parts differ between variants); whether observation noise, height-map
+/// noise and domain randomisation stay on; whether leaving the runway sideways fails; the tilt
+/// limit (the code's 1 rad by default; the paper's "1 degree" as 0.01745); how far a robot must
+/// get. A run succeeds when it lasts the whole time without a termination, stays on the runway
+/// and makes at least `success_progress` of the commanded distance (standing still for 20 s is
+/// not a success).
+///
+/// A controller is a batch policy: actor observations (n_obs x B) in, actions (n_actions x B)
+/// out; `model_controller` wraps an ActorCritic (the action mean).
+
+#include "cmoe/core/rng.hpp"
+#include "cmoe/core/status.hpp"
+#include "cmoe/core/types.hpp"
+#include "cmoe/policy/actor_critic.hpp"
+#include "cmoe/sim/kinematic_harness.hpp"
+#include "cmoe/sim/locomotion_task.hpp"
+#include "cmoe/terrain/generators.hpp"
+
+#include <array>       // array
+#include <cmath>       // sqrt
+#include <functional>  // function
+#include <memory>      // shared_ptr
+#include <string>      // string
+#include <thread>      // thread
+#include <vector>      // vector
+
+namespace cmoe {
+
+/// The Wilson score interval of k successes in n trials at normal quantile z (1.96: 95 %).
+struct Interval {
+  double low = 0, high = 0;
+};
+inline Interval wilson_interval(Index k, Index n, double z = 1.959963984540054) noexcept {
+  if (n <= 0) return {0.0, 1.0};
+  const double nn = static_cast<double>(n), p = static_cast<double>(k) / nn, z2 = z * z;
+  const double centre = (p + z2 / (2 * nn)) / (1 + z2 / nn);
+  const double half = z * std::sqrt(p * (1 - p) / nn + z2 / (4 * nn * nn)) / (1 + z2 / nn);
+  return {std::max(0.0, centre - half), std::min(1.0, centre + half)};
+}
+
+struct BenchmarkConfig {
+  std::vector<TerrainType> terrains{std::begin(kPaperTerrains), std::end(kPaperTerrains)};
+  double difficulty = 0.5;   ///< every runway's
+  Index robots = 500;        ///< per terrain
+  Index runway_variants = 10;  ///< runways per terrain the robots are spread over
+  double speed = 0.8;        ///< forward command (m/s)
+  double seconds = 20.0;
+  double spawn_x = 1.0;      ///< on the 2 m start platform (m)
+  double spawn_spread_y = 0.5;  ///< U(+-spread / 2) around the runway's centre line (m)
+  bool observation_noise = true;
+  bool height_noise = true;
+  bool randomization = false;  ///< pushes, disturbances, gain factors off by default
+  bool leaving_runway_fails = true;
+  double tilt_limit = 1.0;
+  double success_progress = 0.5;  ///< fraction of speed x seconds a success must cover
+  Index threads = 1;
+  std::uint64_t seed = 1;
+};
+
+inline Status validate(const BenchmarkConfig& c) {
+  if (c.terrains.empty()) return make_error(ErrorCode::InvalidArgument, "terrains", "at least one", "none");
+  if (c.robots < 1 || c.robots > (Index(1) << 20))
+    return make_error(ErrorCode::OutOfRange, "robots", "in [1, 2^20]", std::to_string(c.robots));
+  if (c.runway_variants < 1 || c.runway_variants > 10000)
+    return make_error(ErrorCode::OutOfRange, "runway_variants", "in [1, 10000]", std::to_string(c.runway_variants));
+  if (!(c.difficulty >= 0 && c.difficulty <= 1))
+    return make_error(ErrorCode::OutOfRange, "difficulty", "in [0, 1]", std::to_string(c.difficulty));
+  if (!(c.seconds > 0 && c.seconds <= 3600) || !std::isfinite(c.speed))
+    return make_error(ErrorCode::OutOfRange, "seconds/speed", "seconds in (0, 3600], finite speed", "invalid");
+  if (!(c.tilt_limit > 0 && c.tilt_limit <= 3.2))
+    return make_error(ErrorCode::OutOfRange, "tilt_limit", "in (0, pi]", std::to_string(c.tilt_limit));
+  if (c.threads < 1 || c.threads > 256)
+    return make_error(ErrorCode::OutOfRange, "threads", "in [1, 256]", std::to_string(c.threads));
+  if (!(c.success_progress >= 0 && c.success_progress <= 1))
+    return make_error(ErrorCode::OutOfRange, "success_progress", "in [0, 1]", std::to_string(c.success_progress));
+  return {};
+}
+
+/// The result on one terrain.
+struct TerrainResult {
+  TerrainType terrain = TerrainType::Flat;
+  Index robots = 0, successes = 0;
+  double success_rate = 0;
+  Interval success_ci;
+  double mean_distance = 0, distance_std = 0;  ///< forward progress (m)
+  double mean_speed = 0;                       ///< progress / time walked (m/s)
+  std::array<Index, 5> ends{};                 ///< episodes by EpisodeEnd (TimeOut = lasted)
+  Index left_runway = 0;
+};
+
+struct BenchmarkReport {
+  BenchmarkConfig config;
+  std::vector<TerrainResult> terrains;
+};
+
+/// A batch controller: actions (n_actions x B) for actor observations (n_obs x B).
+using BatchController = std::function<void(const Matrix<float>& obs, Matrix<float>& actions)>;
+
+/// The action mean of a model (inference workspace sized for `max_batch`). The returned
+/// callable owns a copy of the model; it is not thread-safe (one per thread).
+inline BatchController model_controller(const ActorCritic<float>& model, Index max_batch) {
+  auto m = std::make_shared<ActorCritic<float>>(model);
+  auto ws = std::make_shared<ActorCriticWorkspace<float>>(make_workspace(*m, max_batch, WorkspaceKind::Inference));
+  return [m, ws](const Matrix<float>& obs, Matrix<float>& actions) {
+    actions = act(*m, *ws, obs);
+  };
+}
+
+/// The zero action (the default pose held by the PD).
+inline BatchController zero_controller() {
+  return [](const Matrix<float>& obs, Matrix<float>& actions) { actions.setZero(12, obs.cols()); };
+}
+
+namespace detail {
+// one terrain's robots, start to end; controller_for(thread) gives each thread its controller
+inline TerrainResult run_terrain(const BenchmarkConfig& c, const HarnessConfig& hc, TerrainType t, Index terrain_index,
+                                 const std::function<BatchController(Index)>& controller_for) {
+  TerrainResult res;
+  res.terrain = t;
+  res.robots = c.robots;
+  // the runways
+  std::vector<std::shared_ptr<const Heightfield>> runways;
+  Rng trng(c.seed * 1000003ull + static_cast<std::uint64_t>(terrain_index) * 7919ull + 17ull);
+  for (Index v = 0; v < c.runway_variants; ++v)
+    runways.push_back(std::make_shared<Heightfield>(make_runway(t, c.difficulty, trng).field));
+  TaskConfig tc;
+  tc.commands.fixed = true;
+  tc.commands.fixed_vx = c.speed;
+  tc.commands.fixed_vy = 0;
+  tc.commands.fixed_heading = 0;
+  tc.obs_noise.enabled = c.observation_noise;
+  tc.height_noise_enabled = c.height_noise;
+  tc.randomization.enabled = c.randomization;
+  tc.termination.tilt_limit = c.tilt_limit;
+  tc.episode_seconds = c.seconds;
+  const Index N = c.robots, T = std::min(c.threads, N);
+  std::vector<double> progress(static_cast<std::size_t>(N), 0.0), walked(static_cast<std::size_t>(N), 0.0);
+  std::vector<int> end(static_cast<std::size_t>(N), 0), left(static_cast<std::size_t>(N), 0);
+  auto work = [&](Index thread, Index lo, Index hi) {
+    const Index B = hi - lo;
+    if (B <= 0) return;
+    BatchController ctl = controller_for(thread);
+    std::vector<KinematicHarness> sims;
+    std::vector<LocomotionTask<KinematicHarness>> tasks;
+    std::vector<Rng> rngs;
+    sims.reserve(static_cast<std::size_t>(B));
+    tasks.reserve(static_cast<std::size_t>(B));
+    for (Index i = 0; i < B; ++i) {
+      const Index r = lo + i;
+      sims.emplace_back(hc);
+      sims.back().set_validated_terrain(runways[static_cast<std::size_t>(r % c.runway_variants)]);
+      tasks.emplace_back(tc, hc.robot);
+      (void)tasks.back().bind(sims.back());
+      rngs.emplace_back(c.seed * 0x9e3779b97f4a7c15ull + static_cast<std::uint64_t>(terrain_index) * 1000003ull +
+                        static_cast<std::uint64_t>(r) + 1);
+      EpisodeSpec sp;
+      sp.x = c.spawn_x;
+      sp.y = 1.5 + rngs.back().uniform(-0.5, 0.5) * c.spawn_spread_y;
+      sp.terrain = t;
+      sp.level = 0;
+      sp.difficulty = c.difficulty;
+      tasks.back().reset(sims.back(), sp, rngs.back());
+    }
+    const Index n_obs = tasks.front().layout().actor_size, n_act = hc.robot.n_joints();
+    Matrix<float> obs(n_obs, B), actions(n_act, B);
+    std::vector<char> alive(static_cast<std::size_t>(B), 1);
+    Vector<float> o(n_obs);
+    Vector<double> a(n_act);
+    const Index steps = static_cast<Index>(std::lround(c.seconds / hc.robot.policy_dt()));
+    for (Index s = 0; s < steps; ++s) {
+      for (Index i = 0; i < B; ++i) {
+        tasks[static_cast<std::size_t>(i)].actor_observation(o);
+        obs.col(i) = o;
+      }
+      ctl(obs, actions);
+      bool any = false;
+      for (Index i = 0; i < B; ++i) {
+        const std::size_t k = static_cast<std::size_t>(i), g = static_cast<std::size_t>(lo + i);
+        if (!alive[k]) continue;
+        for (Index j = 0; j < n_act; ++j) a(j) = actions.rows() == n_act ? static_cast<double>(actions(j, i)) : 0.0;
+        const StepOutcome out = tasks[k].step(sims[k], a, rngs[k]);
+        progress[g] = tasks[k].progress();
+        walked[g] = tasks[k].episode_time();
+        const bool off = c.leaving_runway_fails && std::abs(tasks[k].state().base_position.y() - 1.5) > 1.5;
+        if (out.terminated || out.truncated || off) {
+          alive[k] = 0;
+          end[g] = static_cast<int>(out.end);
+          left[g] = off ? 1 : 0;
+        } else {
+          any = true;
+        }
+      }
+      if (!any) break;
+    }
+  };
+  const Index chunk = (N + T - 1) / T;
+  std::vector<std::thread> pool;
+  for (Index th = 1; th < T; ++th) pool.emplace_back(work, th, th * chunk, std::min(N, (th + 1) * chunk));
+  work(0, 0, std::min(N, chunk));
+  for (auto& p : pool) p.join();
+  double sum = 0, sum2 = 0, speed = 0;
+  for (Index r = 0; r < N; ++r) {
+    const std::size_t g = static_cast<std::size_t>(r);
+    const bool ok = end[g] == static_cast<int>(EpisodeEnd::TimeOut) && !left[g] &&
+                    progress[g] >= c.success_progress * c.speed * c.seconds;
+    res.successes += ok ? 1 : 0;
+    res.ends[static_cast<std::size_t>(end[g])] += 1;
+    res.left_runway += left[g];
+    sum += progress[g];
+    sum2 += progress[g] * progress[g];
+    speed += walked[g] > 0 ? progress[g] / walked[g] : 0.0;
+  }
+  const double n = static_cast<double>(N);
+  res.success_rate = static_cast<double>(res.successes) / n;
+  res.success_ci = wilson_interval(res.successes, N);
+  res.mean_distance = sum / n;
+  res.distance_std = std::sqrt(std::max(0.0, sum2 / n - res.mean_distance * res.mean_distance));
+  res.mean_speed = speed / n;
+  return res;
+}
+}  // namespace detail
+
+/// Runs the benchmark; `controller_for(thread)` builds each thread's controller.
+inline Result<BenchmarkReport> run_benchmark(const BenchmarkConfig& c, const std::function<BatchController(Index)>& controller_for,
+                                             const HarnessConfig& hc = {}) {
+  if (Status s = validate(c); !s) return s.error();
+  if (Status s = validate(hc); !s) return s.error();
+  BenchmarkReport rep;
+  rep.config = c;
+  for (std::size_t i = 0; i < c.terrains.size(); ++i)
+    rep.terrains.push_back(detail::run_terrain(c, hc, c.terrains[i], static_cast<Index>(i), controller_for));
+  return rep;
+}
+
+}  // namespace cmoe

@@ -1,0 +1,321 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The kinematic harness: leg kinematics against hand geometry and their own inverse, the
+// invariants (standing height, pinned feet, determinism), the behaviours that make it
+// credible (lifting a foot, tripping on a face, tipping under a push), and the adapter checks
+// any adapter runs.
+
+#include "cmoe/sim/adapter_checks.hpp"
+#include "cmoe/sim/kinematic_harness.hpp"
+#include "cmoe/sim/leg_kinematics.hpp"
+#include "cmoe/terrain/generators.hpp"
+
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <memory>
+
+using namespace cmoe;
+
+namespace {
+
+// the PD command holding `q` (policy order = the harness's order), with gravity's load added
+JointCommand hold(const KinematicHarness& h, const Vector<double>& q, bool compensate = true) {
+  const RobotDescription& r = h.config().robot;
+  JointCommand c = JointCommand::zeros(12);
+  std::array<double, 12> load{};
+  if (compensate) h.gravity_load(load);
+  for (Index i = 0; i < 12; ++i) {
+    const JointSpec& j = r.joints[static_cast<std::size_t>(i)];
+    c.q(i) = q(i) + load[static_cast<std::size_t>(i)] / j.kp;
+    c.kp(i) = j.kp;
+    c.kd(i) = j.kd;
+  }
+  return c;
+}
+
+Vector<double> default_pose(const RobotDescription& r) {
+  Vector<double> q(12);
+  for (Index i = 0; i < 12; ++i) q(i) = r.joints[static_cast<std::size_t>(i)].default_position;
+  return q;
+}
+
+// a flat heightfield 6 m x 3 m (origin at 0, 0) with a block of `height` from x0 to x1
+std::shared_ptr<Heightfield> block_terrain(double x0, double x1, double height) {
+  auto h = std::make_shared<Heightfield>(make_heightfield(120, 60, 0.05));
+  for (Index i = 0; i < h->nx(); ++i) {
+    const double x = (static_cast<double>(i) + 0.5) * 0.05;
+    if (x >= x0 && x < x1) h->heights.row(i).setConstant(static_cast<float>(height));
+  }
+  return h;
+}
+
+}  // namespace
+
+TEST_CASE("leg forward kinematics: the zero pose is a straight leg of the stated lengths") {
+  LegGeometry g;
+  LegFrames f;
+  const double q[6] = {0, 0, 0, 0, 0, 0};
+  leg_forward_kinematics(g, +1, q, f);
+  CHECK(f.foot.x() == doctest::Approx(0.0));
+  CHECK(f.foot.y() == doctest::Approx(0.0645));
+  CHECK(f.foot.z() == doctest::Approx(-(0.1027 + 0.0353 + 0.306 + 0.300 + 0.018)));
+  // the zero pose stands 0.792 m above the sole (the G1 URDF)
+  CHECK(-f.sole[0].z() == doctest::Approx(0.792).epsilon(1e-3));
+  // right leg mirrors in y
+  leg_forward_kinematics(g, -1, q, f);
+  CHECK(f.foot.y() == doctest::Approx(-0.0645));
+}
+
+TEST_CASE("leg forward kinematics: joint senses as documented") {
+  LegGeometry g;
+  LegFrames f0, f;
+  const double z[6] = {0, 0, 0, 0, 0, 0};
+  leg_forward_kinematics(g, +1, z, f0);
+  const double pitch[6] = {0.3, 0, 0, 0, 0, 0};  // positive hip pitch swings the foot back
+  leg_forward_kinematics(g, +1, pitch, f);
+  CHECK(f.foot.x() < f0.foot.x() - 0.1);
+  const double roll[6] = {0, 0.2, 0, 0, 0, 0};  // positive roll moves the foot to +y
+  leg_forward_kinematics(g, +1, roll, f);
+  CHECK(f.foot.y() > f0.foot.y() + 0.05);
+  const double knee[6] = {0, 0, 0, 0.5, 0, 0};  // a folded knee raises the foot, shank behind
+  leg_forward_kinematics(g, +1, knee, f);
+  CHECK(f.foot.z() > f0.foot.z() + 0.02);
+  CHECK(f.ankle.x() < f.knee.x());
+  // joint axes: hip pitch y, hip roll x, hip yaw z at the zero pose
+  CHECK((f0.joint_axis[0] - Eigen::Vector3d::UnitY()).norm() < 1e-12);
+  CHECK((f0.joint_axis[1] - Eigen::Vector3d::UnitX()).norm() < 1e-12);
+  CHECK((f0.joint_axis[2] - Eigen::Vector3d::UnitZ()).norm() < 1e-12);
+}
+
+TEST_CASE("leg inverse kinematics returns to the forward kinematics' foot pose") {
+  LegGeometry g;
+  Rng rng(5);
+  for (int trial = 0; trial < 50; ++trial) {
+    const int side = trial % 2 == 0 ? 1 : -1;
+    double q[6] = {rng.uniform(-0.8, 0.3), rng.uniform(-0.15, 0.15), rng.uniform(-0.1, 0.1),
+                   rng.uniform(0.2, 1.4), rng.uniform(-0.5, 0.3), rng.uniform(-0.1, 0.1)};
+    q[1] *= side;
+    LegFrames f;
+    leg_forward_kinematics(g, side, q, f);
+    const Eigen::Matrix3d& R = f.foot_rotation;
+    // R = R_y(pitch) R_x(roll) when yaw is small; recover them and solve
+    const double pitch = std::atan2(-R(2, 0), R(0, 0)), roll = std::atan2(R(2, 1), R(2, 2));
+    double qi[6];
+    leg_inverse_kinematics(g, side, f.foot, pitch, roll, qi, 20);
+    LegFrames fi;
+    leg_forward_kinematics(g, side, qi, fi);
+    INFO("trial " << trial);
+    CHECK((fi.foot - f.foot).norm() < 1e-6);
+  }
+}
+
+TEST_CASE("the default pose stands at about 0.78 m, level, on both feet") {
+  KinematicHarness h;
+  const BasePose p = h.base_pose();
+  CHECK(p.position.z() == doctest::Approx(0.784).epsilon(0.01));
+  CHECK((projected_gravity_wxyz(p.quat_wxyz) - Eigen::Vector3d(0, 0, -1)).norm() < 1e-9);
+  CHECK(h.double_support());
+  CHECK(h.foot(0).contact);
+  CHECK(h.foot(1).contact);
+  // the sole rests on the ground
+  for (Index k = 0; k < 2; ++k)
+    for (const auto& s : h.foot(k).sole_points) CHECK(s.z() == doctest::Approx(0.0).epsilon(1e-9));
+}
+
+TEST_CASE("standing on one leg: the foot lifts and lands, the stance foot does not move") {
+  KinematicHarness h;
+  const Vector<double> q0 = default_pose(h.config().robot);
+  const Eigen::Vector3d left_before = h.foot(0).position;
+  double max_left_move = 0, max_tilt = 0;
+  bool single_support = false;
+  Eigen::Vector3d left_single = Eigen::Vector3d::Zero();
+  bool have_single = false;
+  for (int t = 0; t < 150; ++t) {
+    const double u = t < 25 ? 0.0 : (t < 75 ? (t - 25) / 50.0 : (t < 125 ? (125 - t) / 50.0 : 0.0));
+    Vector<double> q = q0;
+    q(6) -= 0.4 * u;  // right hip pitch
+    q(9) += 0.8 * u;  // right knee
+    q(10) -= 0.4 * u;  // right ankle pitch
+    h.set_joint_command(hold(h, q));
+    for (int k = 0; k < 4; ++k) h.step();
+    single_support = single_support || !h.foot(1).contact;
+    max_left_move = std::max(max_left_move, (h.foot(0).position - left_before).norm());
+    if (!h.foot(1).contact) {  // on one foot that foot is pinned exactly
+      if (!have_single) left_single = h.foot(0).position;
+      have_single = true;
+      CHECK((h.foot(0).position - left_single).norm() < 1e-9);
+    }
+    max_tilt = std::max(max_tilt, h.tip_angle());
+  }
+  CHECK(single_support);
+  CHECK(h.events().lift_offs >= 1);
+  CHECK(h.events().touchdowns >= 1);
+  CHECK(h.foot(1).contact);  // back down
+  CHECK(max_left_move < 0.02);  // double support's blend slides it a little at most
+  CHECK(max_tilt < 0.05);       // on one leg within the support
+  CHECK(h.illegal_contacts() == 0);
+}
+
+TEST_CASE("a swing foot driven into a 0.2 m face trips, clearing it does not") {
+  auto trial = [](double lift) {
+    KinematicHarness h;
+    REQUIRE(h.set_terrain(block_terrain(0.25, 0.45, 0.2)).ok());
+    ResetSpec rs;
+    rs.x = 0.1;
+    rs.y = 1.5;
+    h.reset(rs);
+    const Vector<double> q0 = default_pose(h.config().robot);
+    bool trip = false;
+    for (int t = 0; t < 80; ++t) {
+      const double up = std::min(1.0, t / 20.0), u = std::clamp((t - 25) / 30.0, 0.0, 1.0);
+      Vector<double> q = q0;
+      q(9) += lift * up;                // lift: fold the right knee and thigh
+      q(6) -= 0.5 * lift * up + 0.5 * u;  // then swing the right thigh forward
+      h.set_joint_command(hold(h, q));
+      for (int k = 0; k < 4; ++k) h.step();
+      trip = trip || h.illegal_contacts() > 0;
+    }
+    return std::make_pair(trip, h.events().stumbles);
+  };
+  const auto low = trial(0.3);   // a few cm of clearance: into the face
+  const auto high = trial(1.6);  // the foot well above the block
+  CHECK(low.first);
+  CHECK(low.second > 0);
+  CHECK_FALSE(high.first);
+}
+
+TEST_CASE("a strong push tips the robot over, a light one it recovers from") {
+  auto push = [](double dv) {
+    KinematicHarness h;
+    const Vector<double> q0 = default_pose(h.config().robot);
+    double worst = 0;
+    for (int t = 0; t < 100; ++t) {
+      h.set_joint_command(hold(h, q0));
+      for (int k = 0; k < 4; ++k) {
+        if (t == 10 && k == 0) h.apply_base_force(Eigen::Vector3d(h.mass() * dv / h.physics_dt(), 0, 0));
+        h.step();
+      }
+      worst = std::max(worst, h.tip_angle());
+    }
+    return std::make_pair(worst, h.tip_angle());
+  };
+  const auto light = push(0.05), strong = push(1.0);
+  CHECK(light.first < 0.1);
+  CHECK(light.second < 0.02);  // recovered
+  CHECK(strong.first > 0.8);   // fell
+}
+
+TEST_CASE("the same commands give the same trajectory, a different start a different one") {
+  auto run = [](double y) {
+    Rng rng(3);
+    auto t = std::make_shared<Heightfield>(make_runway(TerrainType::Discrete, 0.5, rng).field);
+    KinematicHarness h;
+    REQUIRE(h.set_terrain(t).ok());
+    ResetSpec rs;
+    rs.x = 1.0;
+    rs.y = y;
+    h.reset(rs);
+    const Vector<double> q0 = default_pose(h.config().robot);
+    for (int s = 0; s < 400; ++s) {
+      Vector<double> q = q0;
+      q(0) += 0.3 * std::sin(0.05 * s);
+      q(9) += 0.3 * std::sin(0.07 * s);
+      h.set_joint_command(hold(h, q));
+      h.step();
+    }
+    return h.base_pose().position;
+  };
+  const Eigen::Vector3d a = run(1.5), b = run(1.5), c = run(1.45);
+  CHECK(a == b);
+  CHECK((a - c).norm() > 1e-6);
+}
+
+TEST_CASE("the harness passes the adapter checks on flat ground and on a staircase tile") {
+  KinematicHarness h;
+  const Status s = check_adapter(h, h.config().robot);
+  INFO(s.message());
+  CHECK(s.ok());
+  // stairs without surface roughness, the robot on the start platform
+  Rng rng(2);
+  TerrainTileConfig tile;
+  tile.length = 6;
+  tile.width = 3;
+  tile.roughness = false;
+  KinematicHarness h2;
+  REQUIRE(h2.set_terrain(std::make_shared<Heightfield>(generate_terrain(TerrainType::StairsUp, 0.5, tile, rng).field)).ok());
+  AdapterCheckOptions o;
+  o.x = 1.0;
+  o.y = 1.5;
+  const Status s2 = check_adapter(h2, h2.config().robot, o);
+  INFO(s2.message());
+  CHECK(s2.ok());
+}
+
+namespace {
+// an adapter that reports base velocities in the world frame (the classic MuJoCo mistake)
+struct WorldFrameTwist : KinematicHarness {
+  using KinematicHarness::KinematicHarness;
+  BaseTwist base_twist() const {
+    BaseTwist t = KinematicHarness::base_twist();
+    t.linear = rotation_wxyz(base_pose().quat_wxyz) * t.linear;
+    return t;
+  }
+};
+// an adapter whose joints have other names
+struct Renamed : KinematicHarness {
+  std::vector<std::string> joint_names() const {
+    std::vector<std::string> n = KinematicHarness::joint_names();
+    n[3] = "knee";
+    return n;
+  }
+};
+}  // namespace
+
+TEST_CASE("the adapter checks catch a world-frame velocity and unknown joint names") {
+  static_assert(is_simulator_adapter_v<WorldFrameTwist>);
+  WorldFrameTwist w;
+  const Status s = check_adapter(w, w.config().robot);
+  CHECK_FALSE(s.ok());
+  CHECK(s.message().find("base_twist") != std::string::npos);
+  Renamed r;
+  const Status s2 = check_adapter(r, r.config().robot);
+  CHECK_FALSE(s2.ok());
+  CHECK(s2.message().find("joint_names") != std::string::npos);
+}
+
+namespace {
+struct NotAnAdapter {
+  double physics_dt() const { return 0.005; }
+};
+}  // namespace
+
+TEST_CASE("the contract trait tells adapters from other types") {
+  static_assert(is_simulator_adapter_v<KinematicHarness>);
+  static_assert(!is_simulator_adapter_v<NotAnAdapter>);
+  static_assert(!is_simulator_adapter_v<int>);
+  CHECK(true);
+}
+
+TEST_CASE("malformed joint commands are ignored and bad configs are refused") {
+  KinematicHarness h;
+  JointCommand bad = JointCommand::zeros(5);
+  h.set_joint_command(bad);
+  JointCommand nan = JointCommand::zeros(12);
+  nan.q(2) = std::nan("");
+  h.set_joint_command(nan);
+  h.apply_base_force(Eigen::Vector3d(std::nan(""), 0, 0));
+  for (int s = 0; s < 20; ++s) h.step();
+  CHECK(h.base_pose().position.allFinite());
+  HarnessConfig c;
+  c.physics_dt = 0;
+  CHECK_FALSE(validate(c).ok());
+  c = HarnessConfig{};
+  c.trip_depth = 0.001;
+  CHECK_FALSE(validate(c).ok());
+  c = HarnessConfig{};
+  c.robot.joints.pop_back();
+  CHECK(validate(c).message().find("12 leg joints") != std::string::npos);
+  Heightfield broken = make_heightfield(4, 4, 0.05);
+  broken.heights(1, 1) = std::nanf("");
+  CHECK_FALSE(h.set_terrain(std::make_shared<Heightfield>(broken)).ok());
+}

@@ -1,0 +1,147 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// cmoe_benchmark: the paper's runway benchmark on the kinematic harness for a model file or a
+// built-in controller; prints the paper-style table and writes it as JSON.
+//
+//   cmoe_benchmark (MODEL | --controller zero) [--robots N] [--difficulty D] [--terrains a,b,..]
+//                  [--seconds S] [--speed V] [--variants K] [--threads T] [--seed S]
+//                  [--tilt-limit RAD] [--no-noise] [--randomization] [--json FILE]
+
+#include "cmoe/io.hpp"
+#include "cmoe/sim.hpp"
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+int usage() {
+  std::fprintf(stderr,
+               "usage: cmoe_benchmark (MODEL | --controller zero) [--robots N] [--difficulty D]\n"
+               "         [--terrains flat,slope,stairs_up,stairs_down,discrete,gap,hurdle,mix1,mix2]\n"
+               "         [--seconds S] [--speed V] [--variants K] [--threads T] [--seed S]\n"
+               "         [--tilt-limit RAD] [--no-noise] [--randomization] [--json FILE]\n");
+  return 2;
+}
+
+bool parse_terrain(const std::string& s, cmoe::TerrainType& out) {
+  for (int i = 0; i <= static_cast<int>(cmoe::TerrainType::Mix2); ++i) {
+    const auto t = static_cast<cmoe::TerrainType>(i);
+    if (s == cmoe::to_string(t)) {
+      out = t;
+      return true;
+    }
+  }
+  return false;
+}
+
+bool parse_number(const char* s, double& out) {
+  char* end = nullptr;
+  out = std::strtod(s, &end);
+  return end != s && *end == '\0' && std::isfinite(out);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  cmoe::BenchmarkConfig c;
+  std::string model_path, controller, json_path;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&](double& out) {
+      if (i + 1 >= argc || !parse_number(argv[i + 1], out)) return false;
+      ++i;
+      return true;
+    };
+    double v = 0;
+    if (a == "--robots" && value(v)) c.robots = static_cast<cmoe::Index>(v);
+    else if (a == "--difficulty" && value(v)) c.difficulty = v;
+    else if (a == "--seconds" && value(v)) c.seconds = v;
+    else if (a == "--speed" && value(v)) c.speed = v;
+    else if (a == "--variants" && value(v)) c.runway_variants = static_cast<cmoe::Index>(v);
+    else if (a == "--threads" && value(v)) c.threads = static_cast<cmoe::Index>(v);
+    else if (a == "--seed" && value(v)) c.seed = static_cast<std::uint64_t>(v);
+    else if (a == "--tilt-limit" && value(v)) c.tilt_limit = v;
+    else if (a == "--no-noise") c.observation_noise = c.height_noise = false;
+    else if (a == "--randomization") c.randomization = true;
+    else if (a == "--controller" && i + 1 < argc) controller = argv[++i];
+    else if (a == "--json" && i + 1 < argc) json_path = argv[++i];
+    else if (a == "--terrains" && i + 1 < argc) {
+      c.terrains.clear();
+      std::string list = argv[++i];
+      std::size_t at = 0;
+      while (at <= list.size()) {
+        const std::size_t comma = list.find(',', at);
+        const std::string name = list.substr(at, comma == std::string::npos ? std::string::npos : comma - at);
+        cmoe::TerrainType t;
+        if (!parse_terrain(name, t)) {
+          std::fprintf(stderr, "--terrains: unknown terrain '%s'\n", name.c_str());
+          return 2;
+        }
+        c.terrains.push_back(t);
+        if (comma == std::string::npos) break;
+        at = comma + 1;
+      }
+    } else if (a == "-h" || a == "--help") {
+      usage();
+      return 0;
+    } else if (!a.empty() && a[0] != '-' && model_path.empty()) {
+      model_path = a;
+    } else {
+      return usage();
+    }
+  }
+  if (model_path.empty() == controller.empty()) return usage();
+  if (const cmoe::Status s = cmoe::validate(c); !s) {
+    std::fprintf(stderr, "%s\n", s.message().c_str());
+    return 2;
+  }
+  std::function<cmoe::BatchController(cmoe::Index)> make;
+  std::string who;
+  if (!model_path.empty()) {
+    auto loaded = cmoe::io::load_model<cmoe::ActorCritic<float>>(model_path);
+    if (!loaded) {
+      std::fprintf(stderr, "%s\n", loaded.error().message().c_str());
+      return 1;
+    }
+    const cmoe::ActorCritic<float> model = loaded.value();
+    if (model.layout().actor_size != 527 || model.config.observation.n_actions != 12) {
+      std::fprintf(stderr, "%s: the harness needs 527 actor observations and 12 actions, the model has %ld and %ld\n",
+                   model_path.c_str(), static_cast<long>(model.layout().actor_size), static_cast<long>(model.config.observation.n_actions));
+      return 1;
+    }
+    const cmoe::Index batch = (c.robots + c.threads - 1) / c.threads;
+    make = [model, batch](cmoe::Index) { return cmoe::model_controller(model, batch); };
+    who = model_path;
+  } else if (controller == "zero") {
+    make = [](cmoe::Index) { return cmoe::zero_controller(); };
+    who = "zero action";
+  } else {
+    std::fprintf(stderr, "--controller: unknown controller '%s' (zero)\n", controller.c_str());
+    return 2;
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  auto report = cmoe::run_benchmark(c, make);
+  if (!report) {
+    std::fprintf(stderr, "%s\n", report.error().message().c_str());
+    return 1;
+  }
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("# %s: %ld robots per terrain, difficulty %.2f, %.1f m/s for %.0f s (success: >= %.0f%% of it), tilt limit %.3f rad, noise %s, "
+              "randomisation %s (%.1f s)\n",
+              who.c_str(), static_cast<long>(c.robots), c.difficulty, c.speed, c.seconds, 100 * c.success_progress, c.tilt_limit,
+              c.observation_noise ? "on" : "off", c.randomization ? "on" : "off", secs);
+  std::fputs(cmoe::io::benchmark_table(report.value()).c_str(), stdout);
+  if (!json_path.empty()) {
+    std::ofstream f(json_path);
+    f << cmoe::io::benchmark_report_json(report.value()).dump(2) << "\n";
+    if (!f) {
+      std::fprintf(stderr, "%s: cannot write\n", json_path.c_str());
+      return 1;
+    }
+  }
+  return 0;
+}
