@@ -294,3 +294,26 @@ TEST_CASE("task configs out of range are refused") {
   c.randomization.kp_min = 2;
   CHECK_FALSE(validate(c).ok());
 }
+
+TEST_CASE("domain randomisation draws the payload and the gains per episode") {
+  TaskConfig c = quiet_config();
+  c.randomization.enabled = true;
+  c.randomization.push_interval_seconds = 0;
+  c.randomization.disturbance_interval = 0;
+  KinematicHarness sim;
+  LocomotionTask<KinematicHarness> task(c, g1_description());
+  REQUIRE(task.bind(sim).ok());
+  Rng rng(3);
+  double lo = 1e9, hi = -1e9;
+  for (int e = 0; e < 40; ++e) {
+    task.reset(sim, EpisodeSpec{}, rng);
+    lo = std::min(lo, sim.mass());
+    hi = std::max(hi, sim.mass());
+  }
+  CHECK(lo >= 32.1 - 1.0 - 1e-9);
+  CHECK(hi <= 32.1 + 2.0 + 1e-9);
+  CHECK(hi - lo > 1.5);  // spread over most of the range
+  c.randomization.payload_min = 3;
+  c.randomization.payload_max = 1;
+  CHECK_FALSE(validate(c).ok());
+}

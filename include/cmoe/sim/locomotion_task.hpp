@@ -40,8 +40,10 @@
 #include <algorithm>  // clamp, fill
 #include <array>      // array
 #include <cmath>      // abs, asin, isfinite
-#include <string>     // string
-#include <vector>     // vector
+#include <string>       // string
+#include <type_traits>  // void_t
+#include <utility>      // declval
+#include <vector>       // vector
 
 namespace cmoe {
 
@@ -63,7 +65,8 @@ struct ObservationNoiseConfig {
   double ang_vel = 0.2, gravity = 0.05, dof_pos = 0.01, dof_vel = 1.5;
 };
 
-/// Domain randomisation of what the adapter exposes.
+/// Domain randomisation of what the adapter exposes: PD gain factors, pushes, disturbance
+/// forces, the initial pose, and the payload where the adapter can change it.
 struct RandomizationConfig {
   bool enabled = true;
   double kp_min = 0.9, kp_max = 1.1, kd_min = 0.9, kd_max = 1.1;  ///< per-episode gain factors
@@ -72,7 +75,16 @@ struct RandomizationConfig {
   Index disturbance_interval = 8;       ///< policy steps between disturbance draws; 0: none
   double disturbance_force = 30.0;      ///< U(+-this) N on the base, x and y
   double initial_q_scale_min = 0.5, initial_q_scale_max = 1.5;  ///< q0 x U(min, max) at reset
+  /// Payload U(min, max) kg per episode, for adapters with `set_payload(double)` (the harness).
+  double payload_min = -1.0, payload_max = 2.0;
 };
+
+namespace detail {
+template <class A, class = void>
+struct has_set_payload : std::false_type {};
+template <class A>
+struct has_set_payload<A, std::void_t<decltype(std::declval<A&>().set_payload(0.0))>> : std::true_type {};
+}  // namespace detail
 
 /// Terminations.
 struct TerminationConfig {
@@ -115,6 +127,8 @@ inline Status validate(const TaskConfig& c) {
       !(k.hard_vx_min <= k.hard_vx_max))
     return make_error(ErrorCode::OutOfRange, "commands", "positive interval, ordered ranges, fraction in [0, 1]", "invalid");
   const RandomizationConfig& r = c.randomization;
+  if (!(r.payload_min <= r.payload_max && r.payload_min > -30 && std::isfinite(r.payload_max)))
+    return make_error(ErrorCode::OutOfRange, "randomization/payload", "min <= max, min > -30 kg", "invalid");
   if (!(r.kp_min > 0 && r.kp_min <= r.kp_max && r.kd_min > 0 && r.kd_min <= r.kd_max))
     return make_error(ErrorCode::OutOfRange, "randomization/kp,kd", "0 < min <= max", "invalid");
   if (r.disturbance_interval < 0 || !(r.push_interval_seconds >= 0))
@@ -167,12 +181,8 @@ class LocomotionTask {
     history_ = Vector<float>::Zero(layout_.history_size);
     heights_ = Vector<float>::Zero(layout_.n_heights);
     clean_heights_ = Vector<float>::Zero(layout_.n_heights);
-    delayed_heights_ = Vector<float>::Zero(layout_.n_heights);
     lag_ = std::vector<Vector<float>>(static_cast<std::size_t>(std::max<Index>(1, c_.height_noise.delay_frames + 1)),
                                       Vector<float>::Zero(layout_.n_heights));
-    q_ = Vector<double>::Zero(n);
-    qd_ = Vector<double>::Zero(n);
-    tau_ = Vector<double>::Zero(n);
     a_q_ = Vector<double>::Zero(n);
     a_qd_ = Vector<double>::Zero(n);
     a_tau_ = Vector<double>::Zero(n);
@@ -232,6 +242,11 @@ class LocomotionTask {
     }
     rs.q = Vector<double>(n);
     remap_.invert(q, rs.q);
+    if constexpr (detail::has_set_payload<A>::value) {
+      const double kg = c_.randomization.enabled ? rng.uniform(c_.randomization.payload_min, c_.randomization.payload_max) : 0.0;
+      adapter.set_payload(kg);
+      mass_estimate_ = r_.mass + kg;
+    }
     adapter.reset(rs);
     kp_scale_ = kd_scale_ = 1.0;
     if (c_.randomization.enabled) {
@@ -258,7 +273,6 @@ class LocomotionTask {
     draw_command(rng);
     update_heading_command();
     st_.last_qd = st_.qd;
-    lag_filled_ = 0;
     sample_heights(adapter, rng, true);
     build_frame(rng);
     for (Index k = 0; k < c_.obs.history; ++k)
@@ -550,11 +564,10 @@ class LocomotionTask {
   EpisodeMapNoise map_noise_;
   Eigen::Vector3d disturbance_ = Eigen::Vector3d::Zero();
   Vector<double> frame_;
-  Vector<float> history_, heights_, clean_heights_, delayed_heights_, fresh_;
+  Vector<float> history_, heights_, clean_heights_, fresh_;
   std::vector<Vector<float>> lag_;
   std::size_t lag_head_ = 0;
-  Index lag_filled_ = 0;
-  Vector<double> q_, qd_, tau_, a_q_, a_qd_, a_tau_, prev_targets_, targets_;
+  Vector<double> a_q_, a_qd_, a_tau_, prev_targets_, targets_;
   JointCommand cmd_, adapter_command_;
   std::vector<bool> last_contact_;
   std::vector<double> penalised_;

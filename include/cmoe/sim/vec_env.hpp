@@ -86,8 +86,6 @@ class SimVecEnv final : public VecEnv<S> {
     }
     const Index n_obs = tasks_.front().layout().actor_size, n_critic = tasks_.front().layout().critic_size;
     spec_ = EnvSpec{c_.n_envs, n_obs, n_critic, robot_.n_joints()};
-    action_ = Vector<double>::Zero(robot_.n_joints());
-    episode_reward_.assign(n, 0.0);
   }
 
   EnvSpec spec() const override { return spec_; }
@@ -209,8 +207,6 @@ class SimVecEnv final : public VecEnv<S> {
   std::vector<Rng> rngs_;
   std::vector<Index> levels_, columns_;
   EnvSpec spec_;
-  Vector<double> action_;
-  std::vector<double> episode_reward_;
 };
 
 /// A SimVecEnv on the kinematic harness, configs checked.
