@@ -357,7 +357,6 @@ class KinematicHarness {
     base_w_.setZero();
     prev_kin_v_.setZero();
     kin_stance_ = -1;
-    prev_v_ = base_v_;
     fresh_ = true;
     update_contacts();
   }
@@ -374,7 +373,7 @@ class KinematicHarness {
     const Eigen::AngleAxisd dR(prev_base_R_.transpose() * base_R_);
     base_w_ = dR.axis() * (dR.angle() / dt);
     if (!base_w_.allFinite()) base_w_.setZero();
-    if (!fresh_) acc_ += c_.acceleration_filter * ((v - prev_v_) / dt - acc_);
+    if (!fresh_) acc_ += c_.acceleration_filter * ((v - base_v_) / dt - acc_);  // base_v_: the last step's
     // the ZMP reads the acceleration the joints give the CoM over the stance foot, J qd
     // differentiated (continuous where the pelvis pose is not: support switches, blends)
     {
@@ -389,7 +388,6 @@ class KinematicHarness {
     }
     fresh_ = false;
     base_v_ = v;
-    prev_v_ = v;
     prev_base_p_ = base_p_;
     prev_base_R_ = base_R_;
     feet_from_base(false);
@@ -889,7 +887,7 @@ class KinematicHarness {
   Eigen::Vector3d base_p_ = Eigen::Vector3d::Zero(), prev_base_p_ = Eigen::Vector3d::Zero();
   Eigen::Matrix3d base_R_ = Eigen::Matrix3d::Identity(), prev_base_R_ = Eigen::Matrix3d::Identity();
   Eigen::Vector3d base_v_ = Eigen::Vector3d::Zero(), base_w_ = Eigen::Vector3d::Zero();
-  Eigen::Vector3d prev_v_ = Eigen::Vector3d::Zero(), acc_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d acc_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d prev_kin_v_ = Eigen::Vector3d::Zero(), acc_kin_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d ext_force_ = Eigen::Vector3d::Zero();
   std::array<Eigen::Vector3d, 2> foot_p_{}, foot_v_{}, force_{};

@@ -515,18 +515,7 @@ class LocomotionTask {
   }
   void fill_map(const A& adapter, const ElevationMapConfig& m, const MapPose& p, Vector<float>& out) const {
     out.resize(m.size());
-    // the points as terrain/elevation_map.hpp's map_point_world places them (one rotation)
-    const double yaw = (m.yaw == YawAlignment::RobotYawPlusNoise ? p.yaw : 0.0) + p.yaw_noise;
-    const double cs = std::cos(yaw), sn = std::sin(yaw);
-    for (Index ix = 0; ix < m.rows; ++ix)
-      for (Index iy = 0; iy < m.cols; ++iy) {
-        const double lx = m.x_min + static_cast<double>(ix) * m.dx, ly = m.y_min + static_cast<double>(iy) * m.dy;
-        const double wx = p.x + cs * lx - sn * ly + p.offset_x, wy = p.y + sn * lx + cs * ly + p.offset_y;
-        const double z = adapter.terrain_height(wx, wy);
-        double v = z;
-        if (m.frame == HeightFrame::RelativeToBase) v = std::clamp(p.z - m.base_offset - z, -m.relative_clip, m.relative_clip);
-        out(ix * m.cols + iy) = static_cast<float>(std::isfinite(v) ? v : 0.0);
-      }
+    sample_elevation_map_with([&](double x, double y) { return adapter.terrain_height(x, y); }, m, p, out);
   }
 
   void build_frame(Rng& rng) {

@@ -75,33 +75,51 @@ struct MapPose {
   double offset_x = 0, offset_y = 0;
 };
 
-/// World xy of map point (ix, iy).
-inline void map_point_world(const ElevationMapConfig& c, const MapPose& p, Index ix, Index iy,
-                            double& wx, double& wy) noexcept {
+/// The yaw the map's grid is turned by (the robot's and/or the noise).
+inline double map_yaw(const ElevationMapConfig& c, const MapPose& p) noexcept {
+  return (c.yaw == YawAlignment::RobotYawPlusNoise ? p.yaw : 0.0) + p.yaw_noise;
+}
+
+/// World xy of map point (ix, iy) for the map's yaw given as its cosine and sine.
+inline void map_point_world(const ElevationMapConfig& c, const MapPose& p, double cs, double sn, Index ix,
+                            Index iy, double& wx, double& wy) noexcept {
   const double lx = c.x_min + static_cast<double>(ix) * c.dx;
   const double ly = c.y_min + static_cast<double>(iy) * c.dy;
-  const double yaw = (c.yaw == YawAlignment::RobotYawPlusNoise ? p.yaw : 0.0) + p.yaw_noise;
-  const double cs = std::cos(yaw), sn = std::sin(yaw);
   wx = p.x + cs * lx - sn * ly + p.offset_x;
   wy = p.y + sn * lx + cs * ly + p.offset_y;
 }
 
-/// Samples the map into `out` (rows cols values, x outer), unscaled (metres).
-CMOE_REALTIME inline void sample_elevation_map(const Heightfield& h, const ElevationMapConfig& c,
-                                               const MapPose& p, VectorRef<float> out) noexcept {
+/// World xy of map point (ix, iy).
+inline void map_point_world(const ElevationMapConfig& c, const MapPose& p, Index ix, Index iy,
+                            double& wx, double& wy) noexcept {
+  const double yaw = map_yaw(c, p);
+  map_point_world(c, p, std::cos(yaw), std::sin(yaw), ix, iy, wx, wy);
+}
+
+/// Samples the map into `out` (rows cols values, x outer), unscaled (metres), reading heights
+/// from `height(x, y)` (any terrain: a heightfield, a simulator adapter's query). A non-finite
+/// height reads 0.
+template <class HeightFn>
+CMOE_REALTIME void sample_elevation_map_with(const HeightFn& height, const ElevationMapConfig& c, const MapPose& p,
+                                             VectorRef<float> out) noexcept {
   CMOE_ASSERT(out.size() == c.size(), "sample_elevation_map: output size");
+  const double yaw = map_yaw(c, p);
+  const double cs = std::cos(yaw), sn = std::sin(yaw);
   for (Index ix = 0; ix < c.rows; ++ix)
     for (Index iy = 0; iy < c.cols; ++iy) {
       double wx = 0, wy = 0;
-      map_point_world(c, p, ix, iy, wx, wy);
-      const float z = height_at(h, wx, wy, c.readout);
-      float v = z;
-      if (c.frame == HeightFrame::RelativeToBase) {
-        const double r = p.z - c.base_offset - static_cast<double>(z);
-        v = static_cast<float>(std::clamp(std::isfinite(r) ? r : 0.0, -c.relative_clip, c.relative_clip));
-      }
-      out(ix * c.cols + iy) = v;
+      map_point_world(c, p, cs, sn, ix, iy, wx, wy);
+      const double z = static_cast<double>(height(wx, wy));
+      double v = z;
+      if (c.frame == HeightFrame::RelativeToBase) v = std::clamp(p.z - c.base_offset - z, -c.relative_clip, c.relative_clip);
+      out(ix * c.cols + iy) = static_cast<float>(std::isfinite(v) ? v : 0.0);
     }
+}
+
+/// Samples the map from a heightfield with the config's read-out.
+CMOE_REALTIME inline void sample_elevation_map(const Heightfield& h, const ElevationMapConfig& c,
+                                               const MapPose& p, VectorRef<float> out) noexcept {
+  sample_elevation_map_with([&](double x, double y) { return height_at(h, x, y, c.readout); }, c, p, out);
 }
 
 }  // namespace cmoe
