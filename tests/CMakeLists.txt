@@ -74,6 +74,13 @@ if(CMOE_SANITIZE)
   # sanitizers intercept malloc themselves; the counting replacement is left out there
   target_compile_definitions(cmoe_tests PRIVATE CMOE_NO_ALLOC_COUNTER)
 endif()
+if(CMOE_TEST_PCH)
+  # every unit-test file parses the same headers: once, precompiled (the header check below
+  # still compiles each public header on its own). main.cpp defines doctest's implementation
+  # before including it, and the allocation counter includes nothing of cmoe's.
+  target_precompile_headers(cmoe_tests PRIVATE <doctest/doctest.h> <cmoe/cmoe.hpp>)
+  set_source_files_properties(main.cpp support/alloc_counter.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+endif()
 doctest_discover_tests(cmoe_tests)
 
 # ---- the benchmark tool: a short run writes its JSON; bad arguments are refused ----
@@ -117,9 +124,12 @@ endforeach()
 # part of the default build: a header that misses an include fails the build itself
 add_library(cmoe_header_check OBJECT ${CMOE_HEADER_SOURCES})
 target_link_libraries(cmoe_header_check PRIVATE cmoe::cmoe cmoe_dev_options)
+# what is checked is that each header compiles, not its code: no optimisation
+target_compile_options(cmoe_header_check PRIVATE -O0)
 endif()
 
 # ---- a consumer project builds against cmoe both ways ----
+if(CMOE_EXTERNAL_TESTS)
 foreach(mode find_package add_subdirectory)
   add_test(NAME consumer_${mode}
     COMMAND ${CMAKE_COMMAND}
@@ -130,6 +140,7 @@ foreach(mode find_package add_subdirectory)
       -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/run_consumer.cmake)
   set_tests_properties(consumer_${mode} PROPERTIES LABELS packaging)
 endforeach()
+endif()
 
 # ---- the library builds and works with exceptions and RTTI off ----
 add_executable(cmoe_tests_no_exceptions realtime/no_exceptions.cpp)
@@ -139,7 +150,7 @@ add_test(NAME no_exceptions COMMAND cmoe_tests_no_exceptions)
 
 # ---- the Python tools (exporter, twin, file codec, fixture reproducibility) ----
 find_program(CMOE_SYSTEM_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
-if(CMOE_SYSTEM_PYTHON)
+if(CMOE_SYSTEM_PYTHON AND CMOE_EXTERNAL_TESTS)
   add_test(NAME python_tools
            COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/python/test_tools.py)
   # 77: torch is not importable, the test is skipped

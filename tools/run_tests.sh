@@ -3,6 +3,7 @@
 # Sets up what is missing and runs the whole test suite, twice:
 #   1. g++, optimised (-O2), warnings as errors
 #   2. clang++, AddressSanitizer + UndefinedBehaviorSanitizer, assertions on, warnings as errors
+#      (the packaging and Python-tool tests, which exercise no C++ of their own, run in 1 only)
 #
 #   bash tools/run_tests.sh           both builds
 #   bash tools/run_tests.sh --quick   the g++ build only
@@ -28,7 +29,7 @@ if [ "$quick" -eq 0 ]; then
   cmake -S . -B build/asan -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-gline-tables-only -O1" \
     -DCMAKE_CXX_COMPILER=clang++ -DCMOE_SANITIZE=address,undefined -DCMOE_WERROR=ON \
     -DCMOE_BUILD_BENCH=OFF -DCMOE_BUILD_EXAMPLES=OFF -DCMOE_BUILD_TOOLS=OFF \
-    -DCMOE_HEADER_CHECK=OFF >/dev/null
+    -DCMOE_HEADER_CHECK=OFF -DCMOE_EXTERNAL_TESTS=OFF >/dev/null
   cmake --build build/asan -j"$jobs"
   (cd build/asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
     ctest -j"$jobs" --output-on-failure)
