@@ -80,6 +80,11 @@ if(CMOE_TEST_PCH)
   # before including it, and the allocation counter includes nothing of cmoe's.
   target_precompile_headers(cmoe_tests PRIVATE <doctest/doctest.h> <cmoe/cmoe.hpp>)
   set_source_files_properties(main.cpp support/alloc_counter.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+  # a precompiled header does not keep core/types.hpp's pragmas around Eigen's includes (GCC
+  # bug 105593: false "uninitialized" warnings inside GCC 12's AVX-512 intrinsics)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    target_compile_options(cmoe_tests PRIVATE -Wno-maybe-uninitialized -Wno-uninitialized)
+  endif()
 endif()
 doctest_discover_tests(cmoe_tests)
 
