@@ -54,6 +54,7 @@ add_executable(cmoe_tests
   rl/runner.cpp
   sim/kinematic_harness.cpp
   sim/locomotion_task.cpp
+  sim/scripted_gait.cpp
   sim/vec_env.cpp
   terrain/elevation_map.cpp
   terrain/generators.cpp

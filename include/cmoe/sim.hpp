@@ -11,4 +11,5 @@
 #include "cmoe/sim/kinematic_harness.hpp"
 #include "cmoe/sim/leg_kinematics.hpp"
 #include "cmoe/sim/locomotion_task.hpp"
+#include "cmoe/sim/scripted_gait.hpp"
 #include "cmoe/sim/vec_env.hpp"

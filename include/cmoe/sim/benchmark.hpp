@@ -16,7 +16,8 @@
 /// not a success).
 ///
 /// A controller is a batch policy: actor observations (n_obs x B) in, actions (n_actions x B)
-/// out; `model_controller` wraps an ActorCritic (the action mean).
+/// out; `model_controller` wraps an ActorCritic (the action mean). `run_benchmark_scripted`
+/// runs the scripted gait (sim/scripted_gait.hpp) instead, at the physics rate.
 
 #include "cmoe/core/rng.hpp"
 #include "cmoe/core/status.hpp"
@@ -24,6 +25,7 @@
 #include "cmoe/policy/actor_critic.hpp"
 #include "cmoe/sim/kinematic_harness.hpp"
 #include "cmoe/sim/locomotion_task.hpp"
+#include "cmoe/sim/scripted_gait.hpp"
 #include "cmoe/terrain/generators.hpp"
 
 #include <array>       // array
@@ -123,8 +125,10 @@ inline BatchController zero_controller() {
 
 namespace detail {
 // one terrain's robots, start to end; controller_for(thread) gives each thread its controller
+// (gait: the scripted gait's configuration instead of a controller)
 inline TerrainResult run_terrain(const BenchmarkConfig& c, const HarnessConfig& hc, TerrainType t, Index terrain_index,
-                                 const std::function<BatchController(Index)>& controller_for) {
+                                 const std::function<BatchController(Index)>& controller_for,
+                                 const ScriptedGaitConfig* gait = nullptr) {
   TerrainResult res;
   res.terrain = t;
   res.robots = c.robots;
@@ -149,7 +153,8 @@ inline TerrainResult run_terrain(const BenchmarkConfig& c, const HarnessConfig& 
   auto work = [&](Index thread, Index lo, Index hi) {
     const Index B = hi - lo;
     if (B <= 0) return;
-    BatchController ctl = controller_for(thread);
+    BatchController ctl = gait ? BatchController() : controller_for(thread);
+    std::vector<ScriptedGait> gaits;
     std::vector<KinematicHarness> sims;
     std::vector<LocomotionTask<KinematicHarness>> tasks;
     std::vector<Rng> rngs;
@@ -170,6 +175,10 @@ inline TerrainResult run_terrain(const BenchmarkConfig& c, const HarnessConfig& 
       sp.level = 0;
       sp.difficulty = c.difficulty;
       tasks.back().reset(sims.back(), sp, rngs.back());
+      if (gait) {
+        gaits.emplace_back(*gait);
+        gaits.back().reset(sims.back());
+      }
     }
     const Index n_obs = tasks.front().layout().actor_size, n_act = hc.robot.n_joints();
     Matrix<float> obs(n_obs, B), actions(n_act, B);
@@ -178,17 +187,26 @@ inline TerrainResult run_terrain(const BenchmarkConfig& c, const HarnessConfig& 
     Vector<double> a(n_act);
     const Index steps = static_cast<Index>(std::lround(c.seconds / hc.robot.policy_dt()));
     for (Index s = 0; s < steps; ++s) {
-      for (Index i = 0; i < B; ++i) {
-        tasks[static_cast<std::size_t>(i)].actor_observation(o);
-        obs.col(i) = o;
+      if (!gait) {
+        for (Index i = 0; i < B; ++i) {
+          tasks[static_cast<std::size_t>(i)].actor_observation(o);
+          obs.col(i) = o;
+        }
+        ctl(obs, actions);
       }
-      ctl(obs, actions);
       bool any = false;
       for (Index i = 0; i < B; ++i) {
         const std::size_t k = static_cast<std::size_t>(i), g = static_cast<std::size_t>(lo + i);
         if (!alive[k]) continue;
-        for (Index j = 0; j < n_act; ++j) a(j) = actions.rows() == n_act ? static_cast<double>(actions(j, i)) : 0.0;
-        const StepOutcome out = tasks[k].step(sims[k], a, rngs[k]);
+        StepOutcome out;
+        if (gait) {
+          a.setZero();
+          ScriptedGait& sg = gaits[k];
+          out = tasks[k].step_with_commands(sims[k], a, [&sg](const KinematicHarness& h, JointCommand& cmd) { sg.command(h, cmd); }, rngs[k]);
+        } else {
+          for (Index j = 0; j < n_act; ++j) a(j) = actions.rows() == n_act ? static_cast<double>(actions(j, i)) : 0.0;
+          out = tasks[k].step(sims[k], a, rngs[k]);
+        }
         progress[g] = tasks[k].progress();
         walked[g] = tasks[k].episode_time();
         const bool off = c.leaving_runway_fails && std::abs(tasks[k].state().base_position.y() - 1.5) > 1.5;
@@ -229,6 +247,19 @@ inline TerrainResult run_terrain(const BenchmarkConfig& c, const HarnessConfig& 
   return res;
 }
 }  // namespace detail
+
+/// Runs the benchmark with the scripted gait (one per robot, reset with it) as the controller.
+inline Result<BenchmarkReport> run_benchmark_scripted(const BenchmarkConfig& c, const ScriptedGaitConfig& gait,
+                                                      const HarnessConfig& hc = {}) {
+  if (Status s = validate(c); !s) return s.error();
+  if (Status s = validate(hc); !s) return s.error();
+  if (Status s = validate(gait); !s) return s.error();
+  BenchmarkReport rep;
+  rep.config = c;
+  for (std::size_t i = 0; i < c.terrains.size(); ++i)
+    rep.terrains.push_back(detail::run_terrain(c, hc, c.terrains[i], static_cast<Index>(i), {}, &gait));
+  return rep;
+}
 
 /// Runs the benchmark; `controller_for(thread)` builds each thread's controller.
 inline Result<BenchmarkReport> run_benchmark(const BenchmarkConfig& c, const std::function<BatchController(Index)>& controller_for,

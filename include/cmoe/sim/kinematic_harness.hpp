@@ -22,7 +22,7 @@
 ///      down (within `contact_epsilon`): it is pinned where it landed and becomes the stance
 ///      foot; it turns flat onto the surface (or the plane of a slope) within `settle_time`.
 ///      Its sole points within `support_epsilon` of the surface are its support. A foot in
-///      double support lifts off when its sole rises `contact_epsilon` above the terrain; the
+///      double support lifts off when its leg puts it `lift_height` above its pin (once it has taken its load); the
 ///      stance passes to the other foot when that one carries most of the load.
 ///   4. Faces. Each step the swinging sole is swept against the terrain: sinking up to
 ///      `climb_tolerance` into a surface is a landing, deeper means it hit a face: a stumble
@@ -89,6 +89,10 @@ struct HarnessConfig {
   double com_height = 0.0;             ///< CoM above the pelvis origin, base frame (m)
   double gravity = 9.81;
   double contact_epsilon = 0.01;  ///< a sole point this close counts as touching (m)
+  /// A pinned foot in double support lifts off when its leg puts it this far above its pin,
+  /// once it has taken its load (`blend_time`): below it, the legs' disagreement in the closed
+  /// chain is absorbed, as compliance and the other leg's tracking error would be (m).
+  double lift_height = 0.02;
   double support_epsilon = 0.03;  ///< sole points this close to the surface support (m)
   double climb_tolerance = 0.02;  ///< sinking this far is a landing, more is a face (m)
   double trip_depth = 0.05;       ///< hitting a face deeper than this is a trip (m)
@@ -118,6 +122,7 @@ inline Status validate(const HarnessConfig& c) {
   for (const auto& [n, v] : {std::pair<const char*, double>{"physics_dt", c.physics_dt},
                              {"gravity", c.gravity},
                              {"contact_epsilon", c.contact_epsilon},
+                             {"lift_height", c.lift_height},
                              {"support_epsilon", c.support_epsilon},
                              {"climb_tolerance", c.climb_tolerance},
                              {"trip_depth", c.trip_depth},
@@ -693,6 +698,9 @@ class KinematicHarness {
     tip_v_ += dt * fext;
     if (ec.squaredNorm() == 0.0 && e.squaredNorm() == 0.0) {
       tip_v_ = -tip_ / c_.recover_time;  // the ankle strategy pulls back
+      // recovering, the body turns about the foot it stands on now (a pivot left behind on an
+      // earlier foot would move the stance foot as the last of the tilt decays)
+      tip_pivot_ = pin_[static_cast<std::size_t>(stance_)].p;
     } else {
       tip_v_ += dt * w2 * e;
     }
@@ -747,7 +755,7 @@ class KinematicHarness {
         // a pinned foot lifts off when the legs put it clear above its pin (the stance passes
         // to the other)
         const std::size_t other = 1 - k;
-        if (pin_[other].active && foot_p_[k].z() - pin.p.z() > c_.contact_epsilon) {
+        if (pin_[other].active && pin.age >= c_.blend_time && foot_p_[k].z() - pin.p.z() > c_.lift_height) {
           pin.active = false;
           ++events_.lift_offs;
           if (static_cast<int>(k) == stance_) hand_over(static_cast<int>(other));

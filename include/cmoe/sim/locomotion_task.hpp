@@ -282,6 +282,22 @@ class LocomotionTask {
   /// One policy step with `action` (n_joints values, the description's order; non-finite
   /// values count as 0). Returns the reward and whether the episode ended.
   StepOutcome step(A& adapter, const ConstVectorRef<double>& action, Rng& rng) {
+    return step_impl(adapter, action, rng, [](const A&, JointCommand&) {});
+  }
+
+  /// One policy step whose joint commands come from `command(adapter, JointCommand& cmd)`,
+  /// called before every physics step with the PD command the action would give (adapter
+  /// order) for it to replace: a controller that runs at the physics rate (a scripted gait,
+  /// a model-based controller). `action` is what observations and rewards record as the
+  /// action; everything else (disturbances, rewards, terminations) is as in step().
+  template <class CommandFn>
+  StepOutcome step_with_commands(A& adapter, const ConstVectorRef<double>& action, CommandFn&& command, Rng& rng) {
+    return step_impl(adapter, action, rng, command);
+  }
+
+ private:
+  template <class CommandFn>
+  StepOutcome step_impl(A& adapter, const ConstVectorRef<double>& action, Rng& rng, CommandFn&& command) {
     CMOE_ASSERT(bound_, "LocomotionTask::step: bind() the adapter first");
     const Index n = r_.n_joints();
     st_.last_last_action = st_.last_action;
@@ -325,6 +341,7 @@ class LocomotionTask {
       remap_.invert(cmd_.kp, ac.kp);
       remap_.invert(cmd_.kd, ac.kd);
       remap_.invert(cmd_.tau_ff, ac.tau_ff);
+      command(static_cast<const A&>(adapter), ac);
       adapter.set_joint_command(ac);
       Eigen::Vector3d f = disturbance_;
       if (push && k == 0) f += mass_estimate_ * push_dv / pdt;
@@ -372,6 +389,7 @@ class LocomotionTask {
     return out;
   }
 
+ public:
   /// The actor observation (527 by default): history, then heights x height_scale.
   void actor_observation(VectorRef<float> out) const {
     CMOE_ASSERT(out.size() == layout_.actor_size, "actor_observation: size");

@@ -1,0 +1,442 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+
+/// \file
+/// A scripted walking controller for the kinematic harness: it shows that the harness can be
+/// walked by a controller that knows its model, and it is the flat-ground gait of the harness's
+/// credibility tests (a gait that walks on rough ground but does not look at the terrain, so
+/// stairs, gaps and hurdles stop it).
+///
+/// It walks the way the harness's tipping model allows without balance feedback:
+///   - single support: the pelvis moves at constant velocity (no horizontal acceleration, so
+///     the zero-moment point is the CoM's ground projection) across a window of the stance
+///     foot ([window_back, window_front] of its foot frame, inside the support polygon);
+///     sideways it is held `inset` inside the stance foot;
+///   - double support (quasi-static in the harness): the pelvis changes speed and shifts
+///     sideways onto the next stance foot, along quintics with no acceleration at the ends;
+///   - the pelvis height is `base_height` above the levels the feet stand on, lowered where
+///     a foot would be out of reach, and blended into each new phase;
+///   - the swing foot rises by `clearance` over the levels it left and aims for, moves over,
+///     slows down `kApproach` above its foothold and comes down slowly until it touches
+///     (touching down fast would carry the leg's momentum into the support); a foot behind
+///     the body that the ankle cannot keep level lifts its heel.
+/// Joint targets come from the legs' inverse kinematics (sim/leg_kinematics.hpp) at every
+/// physics step: the grounded legs from the planned pelvis to their pinned feet, the swing leg
+/// from the pelvis as it is to its target in the world. Targets one physics step before and
+/// after give their rates and accelerations; they are tracked by computed torque with the
+/// harness's own joint-space model (H q'' + gravity's load), as torque commands with the PD
+/// gains off. It reads the harness's model, its feet, and the ground height under a foot where
+/// it is put down; never the terrain in between or ahead.
+///
+/// Stated limits: no balance feedback (a tilt is left to the harness's ankle strategy), no
+/// turning; it walks flat ground reliably and rough ground (the runways' +-1.5 cm) only
+/// sometimes.
+
+#include "cmoe/core/status.hpp"
+#include "cmoe/core/types.hpp"
+#include "cmoe/robot/robot_state.hpp"
+#include "cmoe/sim/adapter.hpp"
+#include "cmoe/sim/kinematic_harness.hpp"
+#include "cmoe/sim/leg_kinematics.hpp"
+
+CMOE_EIGEN_INCLUDE_BEGIN  // GCC bug 105593, see core/types.hpp
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+CMOE_EIGEN_INCLUDE_END
+
+#include <algorithm>  // clamp, max, min
+#include <array>      // array
+#include <cmath>      // cos, sin, sqrt, atan2
+#include <string>     // to_string
+#include <utility>    // pair, swap
+
+namespace cmoe {
+
+struct ScriptedGaitConfig {
+  double speed = 0.45;         ///< forward speed (m/s)
+  double step_length = 0.26;   ///< nominal step, foothold to foothold (m)
+  double step_width = 0.18;    ///< lateral distance between the feet (m)
+  double base_height = 0.72;   ///< pelvis above the level the feet stand on (m)
+  double leg_reach = 0.56;     ///< hip to ankle at most (m): the pelvis comes down to it
+  double clearance = 0.07;     ///< swing sole above the levels it left and aims for (m)
+  double window_back = -0.04;  ///< the pelvis's range over the stance foot frame in single
+  double window_front = 0.11;  ///< support, along the heading (m)
+  double inset = 0.045;        ///< the pelvis's lateral distance inside the stance foot (m)
+  double min_swing_time = 0.25;      ///< s
+  double swing_speed = 2.4;          ///< average swing-foot speed at most (m/s)
+  double min_double_support = 0.10;  ///< s
+  double speed_step = 0.2;           ///< the speed grows by at most this per step (m/s)
+  double tracking_bandwidth = 40.0;  ///< joint tracking (rad/s), see track()
+};
+
+inline Status validate(const ScriptedGaitConfig& c) {
+  for (const auto& [n, v] : {std::pair<const char*, double>{"speed", c.speed},
+                             {"step_length", c.step_length},
+                             {"step_width", c.step_width},
+                             {"base_height", c.base_height},
+                             {"leg_reach", c.leg_reach},
+                             {"clearance", c.clearance},
+                             {"min_swing_time", c.min_swing_time},
+                             {"swing_speed", c.swing_speed},
+                             {"min_double_support", c.min_double_support},
+                             {"speed_step", c.speed_step},
+                             {"tracking_bandwidth", c.tracking_bandwidth}})
+    if (!(v > 0 && v < 100)) return make_error(ErrorCode::OutOfRange, n, "in (0, 100)", std::to_string(v));
+  if (!(c.window_back < c.window_front - 0.02))
+    return make_error(ErrorCode::OutOfRange, "window_back/window_front", "back < front - 0.02", "not");
+  if (!(c.inset >= 0 && c.inset < c.step_width))
+    return make_error(ErrorCode::OutOfRange, "inset", "in [0, step_width)", std::to_string(c.inset));
+  return {};
+}
+
+/// The scripted gait (see the file comment). Call reset() after the harness is reset, then
+/// command() before every physics step; it walks along the heading the robot had at reset.
+/// The configuration is taken as given (validate() it first).
+class ScriptedGait {
+ public:
+  explicit ScriptedGait(ScriptedGaitConfig c = {}) : c_(c) {}
+  const ScriptedGaitConfig& config() const noexcept { return c_; }
+
+  void reset(const KinematicHarness& h) {
+    geometry_ = h.config().leg;
+    const BasePose bp = h.base_pose();
+    const double yaw = yaw_wxyz(bp.quat_wxyz);
+    cy_ = std::cos(yaw);
+    sy_ = std::sin(yaw);
+    yaw_ = yaw;
+    const Eigen::Vector3d b = to_heading(bp.position);
+    for (int k = 0; k < 2; ++k) {
+      const Eigen::Vector3d f = to_heading(h.foot(k).position);
+      hold_[static_cast<std::size_t>(k)] = Foothold{f, ground_level(h, f.x(), f.y())};
+    }
+    line_y_ = 0.5 * (hold_[0].p.y() + hold_[1].p.y());
+    x_ = b.x();
+    v_ = 0;
+    y_ = b.y();
+    t_ = 0;
+    elapsed_ = 0;
+    steps_ = 0;
+    stance_ = 0;  // the first single support is on the left foot
+    phase_ = Phase::Double;
+    z_start_ = b.z() - pelvis_level(x_);
+    begin_double_support(h);
+    T_ = std::max(T_, kSettle);  // the first double support lowers the pelvis
+  }
+
+  /// The command for the next physics step (adapter order = the harness's).
+  void command(const KinematicHarness& h, JointCommand& cmd) {
+    if (cmd.size() != 12) cmd = JointCommand::zeros(12);
+    const double dt = h.physics_dt();
+    t_ += dt;
+    elapsed_ += dt;
+    if (phase_ == Phase::Double) {
+      if (t_ >= T_) begin_single_support(h);
+    } else if (h.foot(1 - stance_).contact && t_ > 0.5 * T_) {
+      const int o = 1 - stance_;
+      const Eigen::Vector3d f = to_heading(h.foot(o).position);
+      hold_[static_cast<std::size_t>(o)] = Foothold{f, ground_level(h, f.x(), f.y())};
+      stance_ = o;
+      ++steps_;
+      begin_double_support(h);
+    }
+    // the pelvis as it is (heading frame), for the swing leg
+    const BasePose bp = h.base_pose();
+    actual_p_ = to_heading(bp.position);
+    actual_R_ = detail::rot_z(-yaw_) * rotation_wxyz(bp.quat_wxyz);
+    // targets at t - dt, t, t + dt of the plan: their rates by central differences
+    std::array<std::array<double, 12>, 3> q{};
+    for (int i = 0; i < 3; ++i) targets_at(h, t_ + (i - 1) * dt, elapsed_ + (i - 1) * dt, q[static_cast<std::size_t>(i)]);
+    track(h, q, dt, cmd);
+  }
+
+  /// The planned pelvis now (world frame).
+  Eigen::Vector3d planned_pelvis() const { return from_heading(pelvis_at(t_, elapsed_)); }
+  /// The next foothold (world frame) and whether the gait is in single support.
+  Eigen::Vector3d foothold() const { return from_heading(target_.p); }
+  bool single_support() const noexcept { return phase_ == Phase::Single; }
+  int stance() const noexcept { return stance_; }
+  /// Steps taken (landings) since reset.
+  Index steps() const noexcept { return steps_; }
+
+ private:
+  enum class Phase { Double, Single };
+  struct Foothold {
+    Eigen::Vector3d p = Eigen::Vector3d::Zero();  ///< foot frame origin (heading frame)
+    double level = 0;                              ///< the level it stands on (sole height)
+  };
+
+  Eigen::Vector3d to_heading(const Eigen::Vector3d& w) const {
+    return Eigen::Vector3d(cy_ * w.x() + sy_ * w.y(), -sy_ * w.x() + cy_ * w.y(), w.z());
+  }
+  Eigen::Vector3d from_heading(const Eigen::Vector3d& p) const {
+    return Eigen::Vector3d(cy_ * p.x() - sy_ * p.y(), sy_ * p.x() + cy_ * p.y(), p.z());
+  }
+  // the planned pelvis (heading frame) at phase time t (elapsed time e since reset)
+  Eigen::Vector3d pelvis_at(double t, double e) const {
+    double x = 0, v = 0, y = 0;
+    if (phase_ == Phase::Double) {
+      const double u = std::clamp(t / T_, 0.0, 1.0);
+      hermite(u, T_, x0_, v0_, x1_, v1_, x, v);
+      if (t > T_) x += v1_ * (t - T_);
+      y = y0_ + smoother(u) * (y1_ - y0_);
+    } else {
+      x = x1_ + v1_ * t;
+      y = y1_;
+    }
+    const double zu = std::clamp(e / kSettle, 0.0, 1.0);
+    double z = pelvis_level(x) + z_start_ + smoother(zu) * (c_.base_height - z_start_);
+    // within reach of the feet on the ground (and, towards the landing, of the next foothold)
+    for (int k = 0; k < 2; ++k) {
+      const bool swinging = phase_ == Phase::Single && k == 1 - stance_;
+      if (!swinging) z = std::min(z, reach_height(hold_[static_cast<std::size_t>(k)].p, k, x, y));
+    }
+    if (phase_ == Phase::Single) {
+      const double ramp = smoother(std::clamp((t / T_ - 0.3) / 0.5, 0.0, 1.0));
+      z = std::min(z, reach_height(target_.p, 1 - stance_, x, y) + (1 - ramp) * 0.3);
+    }
+    // a new phase changes what bounds the height: from the last phase's height, smoothly
+    z += dz_ * (1 - smoother(std::clamp(t / kHeightBlend, 0.0, 1.0)));
+    return Eigen::Vector3d(x, y, z);
+  }
+
+  // the highest pelvis (at x, y) from which leg k reaches its foot frame at f
+  double reach_height(const Eigen::Vector3d& f, int k, double x, double y) const {
+    const double side = k == 0 ? 1.0 : -1.0;
+    const double dx = f.x() - x, dy = f.y() - (y + side * geometry_.hip_offset_y);
+    const double d = c_.leg_reach;
+    return f.z() + geometry_.ankle_length + geometry_.hip_drop + geometry_.hip_chain_drop +
+           std::sqrt(std::max(0.0, d * d - dx * dx - dy * dy));
+  }
+
+  // the joint targets at phase time t: both legs from the planned pelvis (upright, along the
+  // heading), so that the targets and their rates are smooth; the PD absorbs the rest
+  void targets_at(const KinematicHarness& h, double t, double e, std::array<double, 12>& q) const {
+    const Eigen::Vector3d pelvis = pelvis_at(t, e);
+    for (int k = 0; k < 2; ++k) {
+      const int side = k == 0 ? 1 : -1;
+      double* qk = &q[static_cast<std::size_t>(6 * k)];
+      const bool swinging = phase_ == Phase::Single && k == 1 - stance_;
+      if (!swinging) {
+        // a grounded foot where it is pinned, at its pin's height (a foot the legs'
+        // disagreement lifts a little is pulled back down, not followed up) and as it rests
+        // (tilted by the ground under it, so that the pelvis stays upright)
+        Eigen::Vector3d f = to_heading(h.foot(k).position);
+        f.z() = hold_[static_cast<std::size_t>(k)].p.z();
+        const Eigen::Matrix3d Rf = detail::rot_z(-yaw_) * rotation_wxyz(h.foot(k).quat_wxyz);
+        leg_inverse_kinematics(geometry_, side, f - pelvis, std::atan2(-Rf(2, 0), Rf(0, 0)), std::atan2(Rf(2, 1), Rf(2, 2)), qk);
+        continue;
+      }
+      // the swing foot to its target in the world, from the pelvis as it is (so that it lands
+      // where it was planned even when the body leans), level
+      const Eigen::Vector3d f = swing_at(t);
+      auto solve = [&](double pitch, double lift) {
+        const Eigen::Vector3d rel = actual_R_.transpose() * (f + Eigen::Vector3d(0, 0, lift) - actual_p_);
+        const Eigen::Matrix3d Rf = actual_R_.transpose() * detail::rot_y(pitch);
+        leg_inverse_kinematics(geometry_, side, rel, std::atan2(-Rf(2, 0), Rf(0, 0)), std::atan2(Rf(2, 1), Rf(2, 2)), qk);
+      };
+      solve(0.0, 0.0);
+      // a foot behind the body that the ankle cannot keep level lifts its heel (toe-off),
+      // the foot raised so that the toe stays where it was
+      const JointSpec& ankle = h.config().robot.joints[static_cast<std::size_t>(6 * k + 4)];
+      const double short_by = ankle.lower + 0.05 - qk[4];
+      if (short_by > 0) solve(short_by, sole_front() * std::sin(short_by) + 0.03 * (1 - std::cos(short_by)));
+    }
+  }
+
+  double sole_front() const { return 0.12; }
+  double sole_back() const { return -0.05; }
+  double sole_centre() const { return 0.5 * (sole_front() + sole_back()); }
+  // the level the pelvis height follows: the levels the feet stand on, linear in between
+  // (in single support the stance foot's and, as planned, the next foothold's)
+  double pelvis_level(double x) const {
+    const Foothold& st = hold_[static_cast<std::size_t>(stance_)];
+    const Foothold& other = phase_ == Phase::Single ? target_ : hold_[static_cast<std::size_t>(1 - stance_)];
+    double xa = st.p.x() + sole_centre(), xb = other.p.x() + sole_centre();
+    double la = st.level, lb = other.level;
+    if (xb < xa) {
+      std::swap(xa, xb);
+      std::swap(la, lb);
+    }
+    if (xb - xa < 0.05) return std::max(la, lb);
+    const double f = std::clamp((x - xa) / (xb - xa), 0.0, 1.0);
+    return la + f * (lb - la);
+  }
+
+  // 0 -> 1 with zero rate and acceleration at both ends
+  static double smoother(double u) { return u * u * u * (10 + u * (-15 + 6 * u)); }
+  // the quintic from (x0, v0) to (x1, v1) over T with zero acceleration at both ends, at u = t / T
+  static void hermite(double u, double T, double x0, double v0, double x1, double v1, double& x, double& v) {
+    const double u2 = u * u, u3 = u2 * u, u4 = u3 * u, u5 = u4 * u;
+    x = (1 - 10 * u3 + 15 * u4 - 6 * u5) * x0 + (u - 6 * u3 + 8 * u4 - 3 * u5) * T * v0 +
+        (10 * u3 - 15 * u4 + 6 * u5) * x1 + (-4 * u3 + 7 * u4 - 3 * u5) * T * v1;
+    v = ((-30 * u2 + 60 * u3 - 30 * u4) * (x0 - x1)) / T + (1 - 18 * u2 + 32 * u3 - 15 * u4) * v0 +
+        (-12 * u2 + 28 * u3 - 15 * u4) * v1;
+  }
+
+  // plan the double support that leads into single support on stance_, and the step after it
+  void begin_double_support(const KinematicHarness& h) {
+    const bool from_single = phase_ == Phase::Single;
+    const double z_before = from_single ? pelvis_at(t_, elapsed_).z() : 0.0;
+    begin_double_support_plan(h);
+    dz_ = 0;
+    if (from_single) dz_ = z_before - pelvis_at(0.0, elapsed_).z();
+  }
+  void begin_double_support_plan(const KinematicHarness& h) {
+    if (phase_ == Phase::Single) {  // from where the single support's plan is now
+      x_ = x1_ + v1_ * t_;
+      v_ = v1_;
+      y_ = y1_;
+    }
+    phase_ = Phase::Double;
+    t_ = 0;
+    const int s = stance_, o = 1 - s;
+    const Foothold& st = hold_[static_cast<std::size_t>(s)];
+    plan_foothold(h, st, o);
+    // the single support that follows: the pelvis crosses [back, front] of the stance foot
+    const double v_goal = std::min(c_.speed, v_ + c_.speed_step);
+    const double x_end = st.p.x() + c_.window_front;
+    const Eigen::Vector3d from = hold_[static_cast<std::size_t>(o)].p;
+    const double swing = (target_.p - from).head<2>().norm();
+    const double ts = std::max(c_.min_swing_time, swing / c_.swing_speed);
+    double x_start = std::max(st.p.x() + c_.window_back, x_);
+    double v1 = std::max(0.05, v_goal);
+    for (int it = 0; it < 2; ++it) {
+      const double Tss = std::max(ts, (x_end - x_start) / std::max(0.05, v_goal));
+      v1 = std::max(0.0, x_end - x_start) / Tss;
+      x_start = std::max(st.p.x() + c_.window_back, x_ + 0.5 * (v_ + v1) * c_.min_double_support);
+      x_start = std::min(x_start, x_end - 0.02);
+    }
+    Tss_ = std::max(ts, std::max(0.0, x_end - x_start) / std::max(0.05, v1));
+    v1 = std::max(0.0, x_end - x_start) / Tss_;
+    x0_ = x_;
+    v0_ = v_;
+    x1_ = std::max(x_start, x_);
+    v1_ = v1;
+    const double d = x1_ - x0_;
+    T_ = std::max(c_.min_double_support, (v0_ + v1_) > 1e-6 ? 2 * d / (v0_ + v1_) : 0.3);
+    if (d < 1e-6 && v0_ + v1_ < 1e-6) T_ = 0.3;
+    y0_ = y_;
+    const double side = s == 0 ? 1.0 : -1.0;
+    y1_ = st.p.y() - side * c_.inset;
+  }
+
+  void begin_single_support(const KinematicHarness& h) {
+    const double z_before = pelvis_at(t_, elapsed_).z();
+    begin_single_support_plan(h);
+    dz_ = 0;
+    dz_ = z_before - pelvis_at(0.0, elapsed_).z();
+  }
+  void begin_single_support_plan(const KinematicHarness& h) {
+    phase_ = Phase::Single;
+    t_ = 0;
+    T_ = Tss_;
+    const int o = 1 - stance_;
+    lift_ = to_heading(h.foot(o).position);
+    // clearance: over the levels the foot left and aims for
+    const double top = std::max(hold_[static_cast<std::size_t>(o)].level, target_.level);
+    clear_z_ = top + h.config().leg.sole_depth() + c_.clearance;
+  }
+
+  // the next foothold for foot o after stance st: a nominal step (shorter while the gait
+  // speeds up) wherever it falls, at the level of the ground under the sole there (the gait
+  // knows where it puts its foot down, not what lies between)
+  void plan_foothold(const KinematicHarness& h, const Foothold& st, int o) {
+    const double side = o == 0 ? 1.0 : -1.0;
+    double L = c_.step_length * std::clamp(0.4 + v_ / c_.speed, 0.4, 1.0);
+    if (steps_ == 0) L *= 0.5;
+    const double x = st.p.x() + L, y = line_y_ + side * 0.5 * c_.step_width;
+    target_.level = ground_level(h, x, y);
+    target_.p = Eigen::Vector3d(x, y, target_.level + geometry_.sole_depth());
+  }
+  // the highest ground under a level sole whose foot frame is at heading-frame (x, y)
+  double ground_level(const KinematicHarness& h, double x, double y) const {
+    double top = -1e300;
+    for (const Eigen::Vector3d& s : geometry_.sole_points) {
+      const Eigen::Vector3d w = from_heading(Eigen::Vector3d(x + s.x(), y + s.y(), 0));
+      top = std::max(top, h.terrain_height(w.x(), w.y()));
+    }
+    return top;
+  }
+
+  // where the swing foot frame should be now (heading frame)
+  Eigen::Vector3d swing_at(double t) const {
+    const double u = std::max(0.0, t / T_);
+    Eigen::Vector3d p = lift_;
+    const double sm = smoother(std::clamp((u - 0.15) / 0.65, 0.0, 1.0));
+    p.head<2>() = lift_.head<2>() + sm * (target_.p.head<2>() - lift_.head<2>());
+    // down onto the foothold with no speed left (a fast touchdown would carry the leg's
+    // momentum into the support), then slowly on until the ground is found
+    if (u < 0.3) {
+      p.z() = lift_.z() + (clear_z_ - lift_.z()) * smoother(u / 0.3);
+    } else if (u < 0.7) {
+      p.z() = clear_z_;
+    } else if (u < 0.9) {
+      p.z() = clear_z_ + (target_.p.z() + kApproach - clear_z_) * smoother((u - 0.7) / 0.2);
+    } else {
+      p.z() = target_.p.z() + kApproach - kApproachSpeed * (u - 0.9) * T_;
+    }
+    return p;
+  }
+
+  // PD on the targets with the harness's model as feed-forward (see the file comment)
+  void track(const KinematicHarness& h, const std::array<std::array<double, 12>, 3>& q, double dt, JointCommand& cmd) const {
+    // computed torque: each joint's error decays as a critically damped second-order system
+    // of bandwidth w (the harness's own H and load make it exact up to the step), sent as
+    // torque with the PD gains off
+    const RobotDescription& r = h.config().robot;
+    std::array<Eigen::Matrix<double, 6, 6>, 2> H;
+    std::array<double, 12> load{};
+    h.joint_space_model(H, load);
+    Vector<double> qm(12), qdm(12);
+    h.joint_positions(qm);
+    h.joint_velocities(qdm);
+    const double w = c_.tracking_bandwidth;
+    for (int k = 0; k < 2; ++k) {
+      Eigen::Matrix<double, 6, 1> acc;
+      for (int i = 0; i < 6; ++i) {
+        const std::size_t j = static_cast<std::size_t>(6 * k + i);
+        const JointSpec& js = r.joints[j];
+        const double qt = std::clamp(q[1][j], js.lower, js.upper);
+        const double qdt = std::clamp((q[2][j] - q[0][j]) / (2 * dt), -js.velocity_limit, js.velocity_limit);
+        const double qddt = std::clamp((q[2][j] - 2 * q[1][j] + q[0][j]) / (dt * dt), -400.0, 400.0);
+        acc(i) = qddt + 2 * w * (qdt - qdm(static_cast<Index>(j))) + w * w * (qt - qm(static_cast<Index>(j)));
+        cmd.q(static_cast<Index>(j)) = qt;
+        cmd.qd(static_cast<Index>(j)) = qdt;
+      }
+      const Eigen::Matrix<double, 6, 1> tau = H[static_cast<std::size_t>(k)] * acc;
+      for (int i = 0; i < 6; ++i) {
+        const std::size_t j = static_cast<std::size_t>(6 * k + i);
+        const Index jj = static_cast<Index>(j);
+        cmd.kp(jj) = 0;
+        cmd.kd(jj) = 0;
+        cmd.tau_ff(jj) = std::clamp(tau(i) + load[j], -r.joints[j].effort_limit, r.joints[j].effort_limit);
+      }
+    }
+  }
+
+  static constexpr double kSettle = 0.6;         ///< s to lower the pelvis at the start
+  static constexpr double kHeightBlend = 0.15;   ///< s to blend the height into a new phase
+  static constexpr double kApproach = 0.02;      ///< the sole slows down this far above its foothold (m)
+  static constexpr double kApproachSpeed = 0.2;  ///< and comes down at this (m/s)
+
+  ScriptedGaitConfig c_;
+  LegGeometry geometry_;
+  double cy_ = 1, sy_ = 0, yaw_ = 0;  ///< the heading frame (the robot's yaw at reset)
+  double line_y_ = 0;                 ///< the walking line (heading frame)
+  Eigen::Vector3d actual_p_ = Eigen::Vector3d::Zero();     ///< the pelvis as it is (heading frame)
+  Eigen::Matrix3d actual_R_ = Eigen::Matrix3d::Identity();
+  Phase phase_ = Phase::Double;
+  int stance_ = 0;
+  Index steps_ = 0;
+  std::array<Foothold, 2> hold_{};  ///< where the feet stand (the swing foot: where it left)
+  Foothold target_;                 ///< the swing foot's next foothold
+  Eigen::Vector3d lift_ = Eigen::Vector3d::Zero();  ///< the swing foot where it lifted
+  double clear_z_ = 0;                              ///< its height over the swing
+  double t_ = 0, T_ = 0.3, Tss_ = 0.3;  ///< phase time, phase length, next single support's
+  double elapsed_ = 0;                  ///< since reset
+  double x_ = 0, v_ = 0, y_ = 0;        ///< the plan where a phase began
+  double x0_ = 0, v0_ = 0, x1_ = 0, v1_ = 0, y0_ = 0, y1_ = 0;  ///< the phase's ends
+  double z_start_ = 0, dz_ = 0;  ///< the pelvis height at reset; the height blended into a phase
+};
+
+}  // namespace cmoe

@@ -1,0 +1,168 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The scripted gait on the kinematic harness: it walks flat ground for a whole episode (the
+// harness can be walked, with the stance foot pinned and the zero-moment point inside the
+// support), the same start gives the same walk, it runs through the task's physics-rate hook,
+// and as the flat-ground gait it fails the runways it cannot see: stairs up, gap and hurdle.
+
+#include "cmoe/sim/benchmark.hpp"
+#include "cmoe/sim/kinematic_harness.hpp"
+#include "cmoe/sim/locomotion_task.hpp"
+#include "cmoe/sim/scripted_gait.hpp"
+
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <string>
+
+using namespace cmoe;
+
+namespace {
+
+struct Walk {
+  double distance = 0;   // forward, pelvis (m)
+  double max_tilt = 0;   // |projected gravity xy| at most
+  double max_slip = 0;   // the harness's largest pinned-foot move in one step (m)
+  double max_stance_jump = 0;  // the stance foot's largest move in one step of single support (m)
+  Index illegal = 0, steps = 0;
+  Eigen::Vector3d end = Eigen::Vector3d::Zero();
+};
+
+// `seconds` of the gait on a harness (flat plane unless given a terrain)
+Walk walk(double seconds, ScriptedGaitConfig gc = {}) {
+  KinematicHarness h;
+  ResetSpec rs;
+  rs.x = 1.0;
+  rs.y = 1.5;
+  h.reset(rs);
+  REQUIRE(validate(gc).ok());
+  ScriptedGait g(gc);
+  g.reset(h);
+  JointCommand cmd = JointCommand::zeros(12);
+  Walk w;
+  const double x0 = h.base_pose().position.x();
+  const Index n = static_cast<Index>(std::lround(seconds / h.physics_dt()));
+  for (Index i = 0; i < n; ++i) {
+    const int stance = h.stance_foot();
+    const bool single = !h.double_support();
+    const Eigen::Vector3d before = h.foot(stance).position;
+    g.command(h, cmd);
+    h.set_joint_command(cmd);
+    h.step();
+    if (single && h.stance_foot() == stance && !h.double_support())
+      w.max_stance_jump = std::max(w.max_stance_jump, (h.foot(stance).position - before).norm());
+    const Eigen::Vector3d gr = projected_gravity_wxyz(h.base_pose().quat_wxyz);
+    w.max_tilt = std::max(w.max_tilt, gr.head<2>().norm());
+    w.illegal = std::max(w.illegal, h.illegal_contacts());
+    if (w.illegal > 0 || w.max_tilt > 0.84) break;
+  }
+  w.end = h.base_pose().position;
+  w.distance = w.end.x() - x0;
+  w.max_slip = h.events().max_slip;
+  w.steps = g.steps();
+  return w;
+}
+
+}  // namespace
+
+TEST_CASE("the scripted gait walks flat ground for a whole episode") {
+  const Walk w = walk(20.0);
+  INFO("distance " << w.distance << " m, tilt " << w.max_tilt << ", slip " << w.max_slip << ", steps " << w.steps);
+  CHECK(w.illegal == 0);
+  CHECK(w.max_tilt < 0.1);  // upright throughout: the zero-moment point stayed in the support
+  // the benchmark's success: at least half of 0.8 m/s x 20 s
+  CHECK(w.distance >= 8.0);
+  CHECK(w.distance <= 0.45 * 20.0 + 0.5);  // at the gait's speed, not faster
+  CHECK(w.steps >= 25);
+  CHECK(w.max_stance_jump < 1e-6);  // the stance foot never moves
+  CHECK(w.max_slip < 0.01);         // the closed chain in double support barely slides
+  CHECK(std::abs(w.end.y() - 1.5) < 0.15);  // along its heading
+}
+
+TEST_CASE("the same start gives the same walk, a different speed another") {
+  const Walk a = walk(5.0), b = walk(5.0);
+  CHECK(a.end.x() == b.end.x());
+  CHECK(a.end.y() == b.end.y());
+  CHECK(a.end.z() == b.end.z());
+  ScriptedGaitConfig slow;
+  slow.speed = 0.3;
+  const Walk c = walk(5.0, slow);
+  CHECK(c.illegal == 0);
+  CHECK(c.distance < a.distance - 0.2);
+}
+
+TEST_CASE("scripted gait configs out of range are refused") {
+  ScriptedGaitConfig c;
+  CHECK(validate(c).ok());
+  c.speed = 0;
+  CHECK_FALSE(validate(c).ok());
+  c = {};
+  c.tracking_bandwidth = std::nan("");
+  CHECK_FALSE(validate(c).ok());
+  c = {};
+  c.window_back = 0.2;
+  CHECK_FALSE(validate(c).ok());
+  c = {};
+  c.inset = 0.5;
+  CHECK_FALSE(validate(c).ok());
+}
+
+TEST_CASE("the task's physics-rate hook: a hook that keeps the command is step(), the gait walks through it") {
+  TaskConfig tc;
+  tc.obs_noise.enabled = false;
+  tc.height_noise_enabled = false;
+  tc.randomization.enabled = false;
+  tc.action_delay_max = 0;
+  tc.commands.fixed = true;
+  tc.commands.fixed_vx = 0.8;
+  EpisodeSpec sp;
+  sp.x = 1.0;
+  sp.y = 1.5;
+  Vector<double> a = Vector<double>::Constant(12, 0.3);
+  // a hook that leaves the command alone: bit for bit the plain step
+  KinematicHarness h1, h2;
+  LocomotionTask<KinematicHarness> t1(tc, g1_description()), t2(tc, g1_description());
+  REQUIRE(t1.bind(h1).ok());
+  REQUIRE(t2.bind(h2).ok());
+  Rng r1(3), r2(3);
+  t1.reset(h1, sp, r1);
+  t2.reset(h2, sp, r2);
+  for (int i = 0; i < 20; ++i) {
+    const StepOutcome o1 = t1.step(h1, a, r1);
+    const StepOutcome o2 = t2.step_with_commands(h2, a, [](const KinematicHarness&, JointCommand&) {}, r2);
+    CHECK(o1.reward == o2.reward);
+  }
+  CHECK(h1.base_pose().position == h2.base_pose().position);
+  // the gait through the hook, for 10 s: the task's terminations never fire and it gets on
+  KinematicHarness h3;
+  LocomotionTask<KinematicHarness> t3(tc, g1_description());
+  REQUIRE(t3.bind(h3).ok());
+  Rng r3(5);
+  t3.reset(h3, sp, r3);
+  ScriptedGait g;
+  g.reset(h3);
+  a.setZero();
+  bool ended = false;
+  for (int i = 0; i < 500 && !ended; ++i) {
+    const StepOutcome o = t3.step_with_commands(h3, a, [&g](const KinematicHarness& h, JointCommand& c) { g.command(h, c); }, r3);
+    ended = o.terminated || o.truncated;
+  }
+  CHECK_FALSE(ended);
+  CHECK(t3.progress() > 3.5);
+}
+
+TEST_CASE("the flat-ground gait fails stairs up, gap and hurdle at mid difficulty") {
+  BenchmarkConfig c;
+  c.terrains = {TerrainType::StairsUp, TerrainType::Gap, TerrainType::Hurdle};
+  c.robots = 4;
+  c.runway_variants = 2;
+  c.observation_noise = false;
+  c.height_noise = false;
+  auto rep = run_benchmark_scripted(c, ScriptedGaitConfig{});
+  REQUIRE(rep.ok());
+  for (const TerrainResult& t : rep.value().terrains) {
+    INFO(std::string(to_string(t.terrain)) << ": distance " << t.mean_distance);
+    CHECK(t.successes == 0);
+    CHECK(t.mean_distance < 4.0);
+    CHECK(t.ends[static_cast<std::size_t>(EpisodeEnd::TimeOut)] == 0);  // every run ended by a fall
+  }
+}
