@@ -75,18 +75,6 @@ if(CMOE_SANITIZE)
   # sanitizers intercept malloc themselves; the counting replacement is left out there
   target_compile_definitions(cmoe_tests PRIVATE CMOE_NO_ALLOC_COUNTER)
 endif()
-if(CMOE_TEST_PCH)
-  # every unit-test file parses the same headers: once, precompiled (the header check below
-  # still compiles each public header on its own). main.cpp defines doctest's implementation
-  # before including it, and the allocation counter includes nothing of cmoe's.
-  target_precompile_headers(cmoe_tests PRIVATE <doctest/doctest.h> <cmoe/cmoe.hpp>)
-  set_source_files_properties(main.cpp support/alloc_counter.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
-  # a precompiled header does not keep core/types.hpp's pragmas around Eigen's includes (GCC
-  # bug 105593: false "uninitialized" warnings inside GCC 12's AVX-512 intrinsics)
-  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
-    target_compile_options(cmoe_tests PRIVATE -Wno-maybe-uninitialized -Wno-uninitialized)
-  endif()
-endif()
 doctest_discover_tests(cmoe_tests)
 
 # ---- the benchmark tool: a short run writes its JSON; bad arguments are refused ----

@@ -11,8 +11,11 @@
 
 #include <doctest/doctest.h>
 
+#include <array>
 #include <cmath>
+#include <memory>
 #include <string>
+#include <vector>
 
 using namespace cmoe;
 
@@ -28,8 +31,10 @@ struct Walk {
 };
 
 // `seconds` of the gait on a harness (flat plane unless given a terrain)
-Walk walk(double seconds, ScriptedGaitConfig gc = {}) {
+Walk walk(double seconds, ScriptedGaitConfig gc = {}, std::shared_ptr<const Heightfield> terrain = nullptr,
+          std::vector<Eigen::Vector3d>* landings = nullptr) {
   KinematicHarness h;
+  if (terrain) REQUIRE(h.set_terrain(terrain).ok());
   ResetSpec rs;
   rs.x = 1.0;
   rs.y = 1.5;
@@ -47,7 +52,11 @@ Walk walk(double seconds, ScriptedGaitConfig gc = {}) {
     const Eigen::Vector3d before = h.foot(stance).position;
     g.command(h, cmd);
     h.set_joint_command(cmd);
+    const Index touchdowns = h.events().touchdowns;
     h.step();
+    if (landings && h.events().touchdowns > touchdowns)
+      for (int k = 0; k < 2; ++k)
+        if (h.foot(k).contact && k != stance) landings->push_back(h.foot(k).position);
     if (single && h.stance_foot() == stance && !h.double_support())
       w.max_stance_jump = std::max(w.max_stance_jump, (h.foot(stance).position - before).norm());
     const Eigen::Vector3d gr = projected_gravity_wxyz(h.base_pose().quat_wxyz);
@@ -165,4 +174,52 @@ TEST_CASE("the flat-ground gait fails stairs up, gap and hurdle at mid difficult
     CHECK(t.mean_distance < 4.0);
     CHECK(t.ends[static_cast<std::size_t>(EpisodeEnd::TimeOut)] == 0);  // every run ended by a fall
   }
+  // the gap: some walk straight into it (the task's gap-fall termination)
+  CHECK(rep.value().terrains[1].ends[static_cast<std::size_t>(EpisodeEnd::FellIntoGap)] >= 1);
+}
+
+TEST_CASE("a foot put down over an edge is a partial foothold, supported on the sole that rests") {
+  // where the gait puts its feet down on flat ground
+  std::vector<Eigen::Vector3d> landings;
+  (void)walk(4.0, {}, nullptr, &landings);
+  REQUIRE(landings.size() >= 4);
+  const Eigen::Vector3d at = landings[3];
+  // the same walk with the ground 6 cm lower from 5 cm ahead of that foot frame: its heel rests,
+  // its toe (0.12 m ahead of the frame) is over the drop
+  const double hs = 0.02, edge = at.x() + 0.05;
+  auto field = std::make_shared<Heightfield>(make_heightfield(static_cast<Index>(6.0 / hs), static_cast<Index>(3.0 / hs), hs));
+  for (Index i = 0; i < field->nx(); ++i)
+    if (static_cast<double>(i) * hs > edge + hs) field->heights.row(i).setConstant(-0.06f);
+  KinematicHarness h;
+  REQUIRE(h.set_terrain(field).ok());
+  ResetSpec rs;
+  rs.x = 1.0;
+  rs.y = 1.5;
+  h.reset(rs);
+  ScriptedGait g;
+  g.reset(h);
+  JointCommand cmd = JointCommand::zeros(12);
+  Index landed = 0;
+  bool checked = false;
+  for (int i = 0; i < 800 && !checked; ++i) {
+    const Index before = h.events().touchdowns;
+    g.command(h, cmd);
+    h.set_joint_command(cmd);
+    h.step();
+    if (h.events().touchdowns == before) continue;
+    if (++landed < 4) continue;
+    // the fourth landing: on the edge
+    CHECK(h.events().partial_footholds == 1);
+    CHECK(h.events().lost_footholds == 0);
+    std::array<Eigen::Vector2d, 8> poly;
+    const int n = h.support_polygon(poly);
+    REQUIRE(n >= 3);
+    double front = -1e9;
+    for (int k = 0; k < n; ++k) front = std::max(front, poly[static_cast<std::size_t>(k)].x());
+    // the support reaches the resting heel points (and the margin), not the toe over the drop
+    CHECK(front < edge + h.config().support_margin_x + 0.02);
+    CHECK(front < at.x() + 0.12);
+    checked = true;
+  }
+  CHECK(checked);
 }
