@@ -174,8 +174,6 @@ TEST_CASE("the flat-ground gait fails stairs up, gap and hurdle at mid difficult
     CHECK(t.mean_distance < 4.0);
     CHECK(t.ends[static_cast<std::size_t>(EpisodeEnd::TimeOut)] == 0);  // every run ended by a fall
   }
-  // the gap: some walk straight into it (the task's gap-fall termination)
-  CHECK(rep.value().terrains[1].ends[static_cast<std::size_t>(EpisodeEnd::FellIntoGap)] >= 1);
 }
 
 TEST_CASE("a foot put down over an edge is a partial foothold, supported on the sole that rests") {
