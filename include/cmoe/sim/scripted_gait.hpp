@@ -151,10 +151,6 @@ class ScriptedGait {
 
   /// The planned pelvis now (world frame).
   Eigen::Vector3d planned_pelvis() const { return from_heading(pelvis_at(t_, elapsed_)); }
-  /// The next foothold (world frame) and whether the gait is in single support.
-  Eigen::Vector3d foothold() const { return from_heading(target_.p); }
-  bool single_support() const noexcept { return phase_ == Phase::Single; }
-  int stance() const noexcept { return stance_; }
   /// Steps taken (landings) since reset.
   Index steps() const noexcept { return steps_; }
 
@@ -323,7 +319,7 @@ class ScriptedGait {
   void begin_single_support(const KinematicHarness& h) {
     const double z_before = pelvis_at(t_, elapsed_).z();
     begin_single_support_plan(h);
-    dz_ = 0;
+    dz_ = 0;  // the new phase's own height first, then the blend from the old one
     dz_ = z_before - pelvis_at(0.0, elapsed_).z();
   }
   void begin_single_support_plan(const KinematicHarness& h) {
@@ -387,7 +383,7 @@ class ScriptedGait {
     std::array<Eigen::Matrix<double, 6, 6>, 2> H;
     std::array<double, 12> load{};
     h.joint_space_model(H, load);
-    Vector<double> qm(12), qdm(12);
+    Eigen::Matrix<double, 12, 1> qm, qdm;  // (no allocation per physics step)
     h.joint_positions(qm);
     h.joint_velocities(qdm);
     const double w = c_.tracking_bandwidth;
