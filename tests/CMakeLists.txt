@@ -75,6 +75,20 @@ if(CMOE_SANITIZE)
   # sanitizers intercept malloc themselves; the counting replacement is left out there
   target_compile_definitions(cmoe_tests PRIVATE CMOE_NO_ALLOC_COUNTER)
 endif()
+# one translation unit per test directory (the sim/ tests share the harness's instantiations,
+# the io/ tests nlohmann/json's): the unit tests build in about half the time
+if(CMOE_UNITY_TESTS)
+  set_target_properties(cmoe_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
+  get_target_property(srcs cmoe_tests SOURCES)
+  foreach(f IN LISTS srcs)
+    get_filename_component(dir ${f} DIRECTORY)
+    if(dir STREQUAL "" OR dir STREQUAL "support")
+      set_source_files_properties(${f} PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+    else()
+      set_source_files_properties(${f} PROPERTIES UNITY_GROUP ${dir})
+    endif()
+  endforeach()
+endif()
 doctest_discover_tests(cmoe_tests)
 
 # ---- the benchmark tool: a short run writes its JSON; bad arguments are refused ----
