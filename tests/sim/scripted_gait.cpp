@@ -80,7 +80,7 @@ TEST_CASE("the scripted gait walks flat ground for a whole episode") {
   CHECK(w.max_tilt < 0.1);  // upright throughout: the zero-moment point stayed in the support
   // the benchmark's success: at least half of 0.8 m/s x 20 s
   CHECK(w.distance >= 8.0);
-  CHECK(w.distance <= 0.45 * 20.0 + 0.5);  // at the gait's speed, not faster
+  CHECK(w.distance <= 0.5 * 20.0 + 0.5);  // at the gait's speed, not faster
   CHECK(w.steps >= 25);
   CHECK(w.max_stance_jump < 1e-6);  // the stance foot never moves
   CHECK(w.max_slip < 0.01);         // the closed chain in double support barely slides

@@ -386,7 +386,11 @@ class KinematicHarness {
       com_jacobian(stance_, Jc, Jw);
       Eigen::Matrix<double, 6, 1> qd;
       for (int i = 0; i < 6; ++i) qd(i) = qd_[static_cast<std::size_t>(6 * stance_ + i)];
-      const Eigen::Vector3d vk = Jc * qd;
+      // and the stance foot's own turn as it settles (the joints' rates then largely make up
+      // for it: the two together are the body's motion)
+      const Pin& sp = pin_[static_cast<std::size_t>(stance_)];
+      const Eigen::Vector3d ck = kin_p_ + kin_R_ * Eigen::Vector3d(0, 0, c_.com_height);
+      const Eigen::Vector3d vk = Jc * qd + sp.w.cross(ck - sp.p);
       if (!fresh_ && stance_ == kin_stance_) acc_kin_ += c_.acceleration_filter * ((vk - prev_kin_v_) / dt - acc_kin_);
       prev_kin_v_ = vk;
       kin_stance_ = stance_;
@@ -416,6 +420,14 @@ class KinematicHarness {
   int support_polygon(std::array<Eigen::Vector2d, 8>& corners) const { return support_points(corners); }
   /// The zero-moment point of the last step (world xy).
   Eigen::Vector2d zmp() const noexcept { return zmp_; }
+  /// Where foot k is pinned (foot frame origin and orientation, world), false when it is not
+  /// on the ground. The pin is where the foot rests; foot() is where its leg puts it.
+  bool foot_pin(int k, Eigen::Vector3d& p, Eigen::Matrix3d& R) const noexcept {
+    const Pin& pin = pin_[k == 0 ? 0 : 1];
+    p = pin.p;
+    R = pin.R;
+    return pin.active;
+  }
   /// The leg frames (base frame) of foot k, from the last step.
   const LegFrames& leg_frames(int k) const noexcept { return legs_[k == 0 ? 0 : 1]; }
   /// The static joint torques gravity puts on the supporting legs at the current pose.
@@ -437,6 +449,7 @@ class KinematicHarness {
     int n_support = 4;
     double age = 0;  ///< seconds since pinned
     double sole_z = 0;  ///< the surface it rests on
+    Eigen::Vector3d w = Eigen::Vector3d::Zero();  ///< its angular velocity while it settles
   };
 
   static void copy_out(const std::array<double, 12>& v, VectorRef<double> out) noexcept {
@@ -587,6 +600,7 @@ class KinematicHarness {
     const Eigen::Vector3d fp = base_p_ + base_R_ * L.foot;
     const Eigen::Matrix3d fR = base_R_ * L.foot_rotation;
     pin.active = true;
+    pin.w.setZero();
     pin.age = lay_flat ? 1e9 : 0.0;
     pin.rest = resting_rotation(fp, std::atan2(fR(1, 0), fR(0, 0)));
     pin.R = fR;  // as it is; it settles onto the surface (settle_feet)
@@ -605,10 +619,12 @@ class KinematicHarness {
     for (Pin& pin : pin_) {
       if (!pin.active) continue;
       pin.age += dt;
+      pin.w.setZero();
       const Eigen::AngleAxisd d(pin.rest * pin.R.transpose());
       if (d.angle() < 1e-9) continue;
       const double step = std::min(d.angle(), d.angle() * dt / c_.settle_time);
       pin.R = Eigen::AngleAxisd(step, d.axis()).toRotationMatrix() * pin.R;
+      pin.w = d.axis() * (step / dt);
       update_support(pin);
     }
   }

@@ -53,8 +53,9 @@ CMOE_EIGEN_INCLUDE_END
 namespace cmoe {
 
 struct ScriptedGaitConfig {
-  double speed = 0.45;         ///< forward speed (m/s)
-  double step_length = 0.26;   ///< nominal step, foothold to foothold (m)
+  double speed = 0.5;          ///< forward speed (m/s)
+  double step_length = 0.20;   ///< nominal step, foothold to foothold (m): longer puts the rear
+                               ///< ankle at its limit late in double support
   double step_width = 0.18;    ///< lateral distance between the feet (m)
   double base_height = 0.72;   ///< pelvis above the level the feet stand on (m)
   double leg_reach = 0.56;     ///< hip to ankle at most (m): the pelvis comes down to it
@@ -119,7 +120,8 @@ class ScriptedGait {
     stance_ = 0;  // the first single support is on the left foot
     phase_ = Phase::Double;
     z_start_ = b.z() - pelvis_level(x_);
-    begin_double_support(h);
+    begin_double_support_plan(h);
+    dz_ = 0;
     T_ = std::max(T_, kSettle);  // the first double support lowers the pelvis
   }
 
@@ -132,12 +134,15 @@ class ScriptedGait {
     if (phase_ == Phase::Double) {
       if (t_ >= T_) begin_single_support(h);
     } else if (h.foot(1 - stance_).contact && t_ > 0.5 * T_) {
+      const double z_before = pelvis_at(t_, elapsed_).z();  // the single support's plan
       const int o = 1 - stance_;
       const Eigen::Vector3d f = to_heading(h.foot(o).position);
       hold_[static_cast<std::size_t>(o)] = Foothold{f, ground_level(h, f.x(), f.y())};
       stance_ = o;
       ++steps_;
-      begin_double_support(h);
+      begin_double_support_plan(h);
+      dz_ = 0;  // the new phase's own height first, then the blend from the old one
+      dz_ = z_before - pelvis_at(0.0, elapsed_).z();
     }
     // the pelvis as it is (heading frame), for the swing leg
     const BasePose bp = h.base_pose();
@@ -216,9 +221,12 @@ class ScriptedGait {
         // a grounded foot where it is pinned, at its pin's height (a foot the legs'
         // disagreement lifts a little is pulled back down, not followed up) and as it rests
         // (tilted by the ground under it, so that the pelvis stays upright)
-        Eigen::Vector3d f = to_heading(h.foot(k).position);
+        Eigen::Vector3d pin_p;
+        Eigen::Matrix3d pin_R;
+        const bool pinned = h.foot_pin(k, pin_p, pin_R);
+        Eigen::Vector3d f = to_heading(pinned ? pin_p : h.foot(k).position);
         f.z() = hold_[static_cast<std::size_t>(k)].p.z();
-        const Eigen::Matrix3d Rf = detail::rot_z(-yaw_) * rotation_wxyz(h.foot(k).quat_wxyz);
+        const Eigen::Matrix3d Rf = detail::rot_z(-yaw_) * (pinned ? pin_R : rotation_wxyz(h.foot(k).quat_wxyz));
         leg_inverse_kinematics(geometry_, side, f - pelvis, std::atan2(-Rf(2, 0), Rf(0, 0)), std::atan2(Rf(2, 1), Rf(2, 2)), qk);
         continue;
       }
@@ -270,13 +278,7 @@ class ScriptedGait {
   }
 
   // plan the double support that leads into single support on stance_, and the step after it
-  void begin_double_support(const KinematicHarness& h) {
-    const bool from_single = phase_ == Phase::Single;
-    const double z_before = from_single ? pelvis_at(t_, elapsed_).z() : 0.0;
-    begin_double_support_plan(h);
-    dz_ = 0;
-    if (from_single) dz_ = z_before - pelvis_at(0.0, elapsed_).z();
-  }
+  // (the caller blends the height: dz_)
   void begin_double_support_plan(const KinematicHarness& h) {
     if (phase_ == Phase::Single) {  // from where the single support's plan is now
       x_ = x1_ + v1_ * t_;
