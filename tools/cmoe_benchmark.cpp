@@ -1,9 +1,10 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // cmoe_benchmark: the paper's runway benchmark on the kinematic harness for a model file or a
 // built-in controller (zero: the default pose held; scripted: the scripted flat-ground gait at
-// the physics rate); prints the paper-style table and writes it as JSON.
+// the physics rate; aware: the scripted gait with its terrain-aware footholds and swing);
+// prints the paper-style table and writes it as JSON.
 //
-//   cmoe_benchmark (MODEL | --controller zero|scripted) [--robots N] [--difficulty D] [--terrains a,b,..]
+//   cmoe_benchmark (MODEL | --controller zero|scripted|aware) [--robots N] [--difficulty D] [--terrains a,b,..]
 //                  [--seconds S] [--speed V] [--variants K] [--threads T] [--seed S]
 //                  [--tilt-limit RAD] [--no-noise] [--randomization] [--json FILE]
 
@@ -21,7 +22,7 @@ namespace {
 
 int usage() {
   std::fprintf(stderr,
-               "usage: cmoe_benchmark (MODEL | --controller zero|scripted) [--robots N] [--difficulty D]\n"
+               "usage: cmoe_benchmark (MODEL | --controller zero|scripted|aware) [--robots N] [--difficulty D]\n"
                "         [--terrains flat,slope,stairs_up,stairs_down,discrete,gap,hurdle,mix1,mix2]\n"
                "         [--seconds S] [--speed V] [--variants K] [--threads T] [--seed S]\n"
                "         [--tilt-limit RAD] [--no-noise] [--randomization] [--json FILE]\n");
@@ -122,12 +123,17 @@ int main(int argc, char** argv) {
     who = "zero action";
   } else if (controller == "scripted") {
     who = "scripted flat-ground gait";
+  } else if (controller == "aware") {
+    who = "scripted terrain-aware gait";
   } else {
-    std::fprintf(stderr, "--controller: unknown controller '%s' (zero, scripted)\n", controller.c_str());
+    std::fprintf(stderr, "--controller: unknown controller '%s' (zero, scripted, aware)\n", controller.c_str());
     return 2;
   }
   const auto t0 = std::chrono::steady_clock::now();
-  auto report = controller == "scripted" ? cmoe::run_benchmark_scripted(c, cmoe::ScriptedGaitConfig{}) : cmoe::run_benchmark(c, make);
+  cmoe::ScriptedGaitConfig gait;
+  gait.terrain_aware = controller == "aware";
+  auto report = controller == "scripted" || controller == "aware" ? cmoe::run_benchmark_scripted(c, gait)
+                                                                  : cmoe::run_benchmark(c, make);
   if (!report) {
     std::fprintf(stderr, "%s\n", report.error().message().c_str());
     return 1;

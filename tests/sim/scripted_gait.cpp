@@ -176,6 +176,62 @@ TEST_CASE("the flat-ground gait fails stairs up, gap and hurdle at mid difficult
   }
 }
 
+TEST_CASE("the terrain-aware gait walks rough flat and sloped runways at mid difficulty") {
+  BenchmarkConfig c;
+  c.terrains = {TerrainType::Flat, TerrainType::Slope};
+  c.robots = 4;
+  c.runway_variants = 4;
+  c.observation_noise = false;
+  c.height_noise = false;
+  ScriptedGaitConfig aware;
+  aware.terrain_aware = true;
+  REQUIRE(validate(aware).ok());
+  auto rep = run_benchmark_scripted(c, aware);
+  REQUIRE(rep.ok());
+  for (const TerrainResult& t : rep.value().terrains) {
+    INFO(std::string(to_string(t.terrain)) << ": " << t.successes << " of 4, distance " << t.mean_distance);
+    CHECK(t.successes >= 3);  // (the walk on rough ground is chaotic: not an exact count)
+    CHECK(t.mean_distance > 7.0);
+  }
+}
+
+TEST_CASE("the terrain-aware gait puts its feet on the stairs' treads, not across their edges") {
+  Rng rng(3);
+  const Terrain stairs = make_runway(TerrainType::StairsUp, 0.5, rng);
+  for (bool aware : {false, true}) {
+    KinematicHarness h;
+    REQUIRE(h.set_terrain(std::make_shared<Heightfield>(stairs.field)).ok());
+    ResetSpec rs;
+    rs.x = 1.0;
+    rs.y = 1.5;
+    h.reset(rs);
+    ScriptedGaitConfig gc;
+    gc.terrain_aware = aware;
+    ScriptedGait g(gc);
+    g.reset(h);
+    JointCommand cmd = JointCommand::zeros(12);
+    Index on_treads = 0, landings = 0, partial = 0;
+    for (int i = 0; i < 1600 && h.illegal_contacts() == 0; ++i) {
+      g.command(h, cmd);
+      h.set_joint_command(cmd);
+      h.step();
+      if (h.events().touchdowns != landings) {
+        landings = h.events().touchdowns;
+        if (h.events().partial_footholds + h.events().lost_footholds == partial)
+          for (int k = 0; k < 2; ++k) on_treads += h.foot(k).contact && h.foot(k).position.z() > 0.1 ? 1 : 0;
+        partial = h.events().partial_footholds + h.events().lost_footholds;
+      }
+    }
+    INFO(std::string(aware ? "aware" : "flat-ground") << " gait: " << landings << " landings, " << partial << " across an edge");
+    if (aware) {
+      CHECK(partial == 0);    // every landing on level ground
+      CHECK(on_treads >= 1);  // up onto the stairs
+    } else {
+      CHECK(partial >= 1);    // nominal steps land across the stairs' edges
+    }
+  }
+}
+
 TEST_CASE("a foot put down over an edge is a partial foothold, supported on the sole that rests") {
   // where the gait puts its feet down on flat ground
   std::vector<Eigen::Vector3d> landings;

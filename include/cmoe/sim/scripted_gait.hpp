@@ -26,11 +26,16 @@
 /// after give their rates and accelerations; they are tracked by computed torque with the
 /// harness's own joint-space model (H q'' + gravity's load), as torque commands with the PD
 /// gains off. It reads the harness's model, its feet, and the ground height under a foot where
-/// it is put down; never the terrain in between or ahead.
+/// it is put down; never the terrain in between or ahead (unless terrain-aware).
+///
+/// With `terrain_aware` it also looks at the ground: the foothold is the nearest to the nominal
+/// step (within [min_step, max_step]) whose sole and a margin around it rest on level ground,
+/// the swing clears the highest ground along its path (up before over), and the foot lands in
+/// the plane of a slope.
 ///
 /// Stated limits: no balance feedback (a tilt is left to the harness's ankle strategy), no
-/// turning; it walks flat ground reliably and rough ground (the runways' +-1.5 cm) only
-/// sometimes.
+/// turning; it walks the runways' rough ground (both modes) and slopes (aware), not stairs,
+/// gaps or hurdles (steps beyond the legs' reach with a flat stance foot; docs/results.md).
 
 #include "cmoe/core/status.hpp"
 #include "cmoe/core/types.hpp"
@@ -57,8 +62,9 @@ struct ScriptedGaitConfig {
   double step_length = 0.20;   ///< nominal step, foothold to foothold (m): longer puts the rear
                                ///< ankle at its limit late in double support
   double step_width = 0.18;    ///< lateral distance between the feet (m)
-  double base_height = 0.72;   ///< pelvis above the level the feet stand on (m)
-  double leg_reach = 0.56;     ///< hip to ankle at most (m): the pelvis comes down to it
+  double base_height = 0.74;   ///< pelvis above the level the feet stand on (m)
+  double leg_reach = 0.60;     ///< hip to ankle at most (m): the pelvis comes down to it (a
+                               ///< straighter rear leg keeps its ankle in range)
   double clearance = 0.07;     ///< swing sole above the levels it left and aims for (m)
   double window_back = -0.04;  ///< the pelvis's range over the stance foot frame in single
   double window_front = 0.11;  ///< support, along the heading (m)
@@ -68,6 +74,13 @@ struct ScriptedGaitConfig {
   double min_double_support = 0.10;  ///< s
   double speed_step = 0.2;           ///< the speed grows by at most this per step (m/s)
   double tracking_bandwidth = 40.0;  ///< joint tracking (rad/s), see track()
+  /// Terrain-aware: footholds searched for level ground near the nominal step, the swing
+  /// clearing the highest ground along its path, the foot landing in the plane of a slope.
+  /// Off: the flat-ground gait (nominal footholds, clearance over the two footholds only).
+  bool terrain_aware = false;
+  double min_step = 0.08;         ///< the aware search's step range, foothold to foothold (m)
+  double max_step = 0.28;
+  double level_tolerance = 0.03;  ///< ground under a foothold's sole spread at most this (m)
 };
 
 inline Status validate(const ScriptedGaitConfig& c) {
@@ -85,6 +98,10 @@ inline Status validate(const ScriptedGaitConfig& c) {
     if (!(v > 0 && v < 100)) return make_error(ErrorCode::OutOfRange, n, "in (0, 100)", std::to_string(v));
   if (!(c.window_back < c.window_front - 0.02))
     return make_error(ErrorCode::OutOfRange, "window_back/window_front", "back < front - 0.02", "not");
+  if (c.terrain_aware && !(c.min_step > 0 && c.min_step <= c.step_length && c.step_length <= c.max_step && c.max_step < 0.5))
+    return make_error(ErrorCode::OutOfRange, "min_step/max_step", "0 < min_step <= step_length <= max_step < 0.5", "not");
+  if (c.terrain_aware && !(c.level_tolerance > 0 && c.level_tolerance < 0.2))
+    return make_error(ErrorCode::OutOfRange, "level_tolerance", "in (0, 0.2)", std::to_string(c.level_tolerance));
   if (!(c.inset >= 0 && c.inset < c.step_width))
     return make_error(ErrorCode::OutOfRange, "inset", "in [0, step_width)", std::to_string(c.inset));
   return {};
@@ -156,6 +173,8 @@ class ScriptedGait {
 
   /// The planned pelvis now (world frame).
   Eigen::Vector3d planned_pelvis() const { return from_heading(pelvis_at(t_, elapsed_)); }
+  /// The swing foot's next foothold (foot frame origin, world frame): where it was last planned.
+  Eigen::Vector3d foothold() const { return from_heading(target_.p); }
   /// Steps taken (landings) since reset.
   Index steps() const noexcept { return steps_; }
 
@@ -164,6 +183,7 @@ class ScriptedGait {
   struct Foothold {
     Eigen::Vector3d p = Eigen::Vector3d::Zero();  ///< foot frame origin (heading frame)
     double level = 0;                              ///< the level it stands on (sole height)
+    double pitch = 0;                              ///< the ground's pitch under it (aware)
   };
 
   Eigen::Vector3d to_heading(const Eigen::Vector3d& w) const {
@@ -238,12 +258,12 @@ class ScriptedGait {
         const Eigen::Matrix3d Rf = actual_R_.transpose() * detail::rot_y(pitch);
         leg_inverse_kinematics(geometry_, side, rel, std::atan2(-Rf(2, 0), Rf(0, 0)), std::atan2(Rf(2, 1), Rf(2, 2)), qk);
       };
-      solve(0.0, 0.0);
+      solve(target_.pitch, 0.0);
       // a foot behind the body that the ankle cannot keep level lifts its heel (toe-off),
       // the foot raised so that the toe stays where it was
       const JointSpec& ankle = h.config().robot.joints[static_cast<std::size_t>(6 * k + 4)];
       const double short_by = ankle.lower + 0.05 - qk[4];
-      if (short_by > 0) solve(short_by, sole_front() * std::sin(short_by) + 0.03 * (1 - std::cos(short_by)));
+      if (short_by > 0) solve(target_.pitch + short_by, sole_front() * std::sin(short_by) + 0.03 * (1 - std::cos(short_by)));
     }
   }
 
@@ -331,7 +351,15 @@ class ScriptedGait {
     const int o = 1 - stance_;
     lift_ = to_heading(h.foot(o).position);
     // clearance: over the levels the foot left and aims for
-    const double top = std::max(hold_[static_cast<std::size_t>(o)].level, target_.level);
+    double top = std::max(hold_[static_cast<std::size_t>(o)].level, target_.level);
+    if (c_.terrain_aware) {  // and over the highest ground the sole passes on its way
+      const Eigen::Vector3d a = lift_, b = target_.p;
+      const int n = std::max(2, static_cast<int>(std::ceil((b - a).head<2>().norm() / 0.02)));
+      for (int i = 0; i <= n; ++i) {
+        const double u = static_cast<double>(i) / n;
+        top = std::max(top, ground_level(h, a.x() + u * (b.x() - a.x()), a.y() + u * (b.y() - a.y()), 3));
+      }
+    }
     clear_z_ = top + h.config().leg.sole_depth() + c_.clearance;
   }
 
@@ -342,17 +370,83 @@ class ScriptedGait {
     const double side = o == 0 ? 1.0 : -1.0;
     double L = c_.step_length * std::clamp(0.4 + v_ / c_.speed, 0.4, 1.0);
     if (steps_ == 0) L *= 0.5;
-    const double x = st.p.x() + L, y = line_y_ + side * 0.5 * c_.step_width;
+    double x = st.p.x() + L;
+    const double y = line_y_ + side * 0.5 * c_.step_width;
+    target_.pitch = 0;
+    if (c_.terrain_aware) {
+      // the nearest foothold to the nominal one (within the step range) whose sole rests on
+      // level ground, or failing that the most level one
+      double best = x, best_spread = 1e300;
+      const double lo = st.p.x() + c_.min_step, hi = st.p.x() + c_.max_step;
+      for (int i = 0; i <= 2 * kSearchSteps; ++i) {
+        const int j = (i + 1) / 2 * (i % 2 == 1 ? 1 : -1);  // 0, +1, -1, +2, ...
+        const double xc = x + j * kSearchSpacing;
+        if (xc < lo || xc > hi) continue;
+        double pitch = 0;
+        const double spread = ground_spread(h, xc, y, pitch);
+        if (spread <= c_.level_tolerance) {
+          best = xc;
+          break;
+        }
+        if (spread < best_spread) {
+          best_spread = spread;
+          best = xc;
+        }
+      }
+      x = best;
+      (void)ground_spread(h, x, y, target_.pitch);
+    }
     target_.level = ground_level(h, x, y);
     target_.p = Eigen::Vector3d(x, y, target_.level + geometry_.sole_depth());
   }
-  // the highest ground under a level sole whose foot frame is at heading-frame (x, y)
-  double ground_level(const KinematicHarness& h, double x, double y) const {
-    double top = -1e300;
-    for (const Eigen::Vector3d& s : geometry_.sole_points) {
-      const Eigen::Vector3d w = from_heading(Eigen::Vector3d(x + s.x(), y + s.y(), 0));
-      top = std::max(top, h.terrain_height(w.x(), w.y()));
+  // how far the ground under a sole at heading-frame (x, y) departs from the plane that fits it
+  // best (m), and that plane's pitch along the heading
+  double ground_spread(const KinematicHarness& h, double x, double y, double& pitch) const {
+    // (over the sole and a margin ahead and behind: an edge there is too close)
+    constexpr int nx = 9, ny = 3;
+    const double x0 = sole_back() - kEdgeMargin, x1 = sole_front() + kEdgeMargin, hw = 0.025;
+    std::array<double, nx * ny> z{};
+    std::array<double, nx> xs{};
+    double mean_z = 0;
+    for (int i = 0; i < nx; ++i) {
+      xs[static_cast<std::size_t>(i)] = x0 + (x1 - x0) * i / (nx - 1);
+      for (int j = 0; j < ny; ++j) {
+        const Eigen::Vector3d w = from_heading(Eigen::Vector3d(x + xs[static_cast<std::size_t>(i)], y - hw + 2 * hw * j / (ny - 1), 0));
+        const double v = h.terrain_height(w.x(), w.y());
+        z[static_cast<std::size_t>(i * ny + j)] = v;
+        mean_z += v;
+      }
     }
+    mean_z /= nx * ny;
+    double mean_x = 0, sxx = 0, sxz = 0;
+    for (double v : xs) mean_x += v / nx;
+    for (int i = 0; i < nx; ++i)
+      for (int j = 0; j < ny; ++j) {
+        const double dx = xs[static_cast<std::size_t>(i)] - mean_x;
+        sxx += dx * dx;
+        sxz += dx * (z[static_cast<std::size_t>(i * ny + j)] - mean_z);
+      }
+    const double g = sxx > 0 ? sxz / sxx : 0.0;
+    double spread = 0;
+    for (int i = 0; i < nx; ++i)
+      for (int j = 0; j < ny; ++j) {
+        const double fit = mean_z + g * (xs[static_cast<std::size_t>(i)] - mean_x);
+        spread = std::max(spread, std::abs(z[static_cast<std::size_t>(i * ny + j)] - fit));
+      }
+    pitch = std::abs(g) < 0.5 ? -std::atan(g) : 0.0;  // toe up on a rise (rot_y: negative)
+    return 2 * spread;
+  }
+  // the highest ground under a level sole whose foot frame is at heading-frame (x, y)
+  // (n > 2: on an n x n grid over the sole, not only its corners)
+  double ground_level(const KinematicHarness& h, double x, double y, int n = 2) const {
+    double top = -1e300;
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) {
+        const double sx = sole_back() + (sole_front() - sole_back()) * i / (n - 1);
+        const double sy = -0.025 + 0.05 * j / (n - 1);
+        const Eigen::Vector3d w = from_heading(Eigen::Vector3d(x + sx, y + sy, 0));
+        top = std::max(top, h.terrain_height(w.x(), w.y()));
+      }
     return top;
   }
 
@@ -360,7 +454,9 @@ class ScriptedGait {
   Eigen::Vector3d swing_at(double t) const {
     const double u = std::max(0.0, t / T_);
     Eigen::Vector3d p = lift_;
-    const double sm = smoother(std::clamp((u - 0.15) / 0.65, 0.0, 1.0));
+    // (aware: up before over, so that the toe clears a riser or a hurdle's face)
+    const double sm = c_.terrain_aware ? smoother(std::clamp((u - 0.3) / 0.45, 0.0, 1.0))
+                                       : smoother(std::clamp((u - 0.15) / 0.65, 0.0, 1.0));
     p.head<2>() = lift_.head<2>() + sm * (target_.p.head<2>() - lift_.head<2>());
     // down onto the foothold with no speed left (a fast touchdown would carry the leg's
     // momentum into the support), then slowly on until the ground is found
@@ -416,6 +512,9 @@ class ScriptedGait {
   static constexpr double kHeightBlend = 0.15;   ///< s to blend the height into a new phase
   static constexpr double kApproach = 0.02;      ///< the sole slows down this far above its foothold (m)
   static constexpr double kApproachSpeed = 0.2;  ///< and comes down at this (m/s)
+  static constexpr double kEdgeMargin = 0.02;     ///< aware: level ground this far around a sole (m)
+  static constexpr int kSearchSteps = 8;          ///< aware: candidates either side of the nominal step
+  static constexpr double kSearchSpacing = 0.01;  ///< m apart
 
   ScriptedGaitConfig c_;
   LegGeometry geometry_;
