@@ -245,7 +245,7 @@ class ScriptedGait {
         Eigen::Matrix3d pin_R;
         const bool pinned = h.foot_pin(k, pin_p, pin_R);
         Eigen::Vector3d f = to_heading(pinned ? pin_p : h.foot(k).position);
-        f.z() = hold_[static_cast<std::size_t>(k)].p.z();
+        if (!pinned) f.z() = hold_[static_cast<std::size_t>(k)].p.z();
         const Eigen::Matrix3d Rf = detail::rot_z(-yaw_) * (pinned ? pin_R : rotation_wxyz(h.foot(k).quat_wxyz));
         leg_inverse_kinematics(geometry_, side, f - pelvis, std::atan2(-Rf(2, 0), Rf(0, 0)), std::atan2(Rf(2, 1), Rf(2, 2)), qk);
         continue;
@@ -254,7 +254,14 @@ class ScriptedGait {
       // where it was planned even when the body leans), level
       const Eigen::Vector3d f = swing_at(t);
       auto solve = [&](double pitch, double lift) {
-        const Eigen::Vector3d rel = actual_R_.transpose() * (f + Eigen::Vector3d(0, 0, lift) - actual_p_);
+        Eigen::Vector3d rel = actual_R_.transpose() * (f + Eigen::Vector3d(0, 0, lift) - actual_p_);
+        // out of the leg's reach, the foot goes up rather than along the line to the hip (a
+        // foot left low behind a rising pelvis would be dragged forward, into a riser)
+        const double reach = 0.995 * (geometry_.hip_chain_drop + geometry_.thigh_length + geometry_.shank_length);
+        const Eigen::Vector3d hip(0, side * geometry_.hip_offset_y, -geometry_.hip_drop);
+        const Eigen::Vector3d d = rel + Eigen::Vector3d(0, 0, geometry_.ankle_length) - hip;
+        const double h2 = d.x() * d.x() + d.y() * d.y();
+        if (d.squaredNorm() > reach * reach && h2 < reach * reach) rel.z() += -std::sqrt(reach * reach - h2) - d.z();
         const Eigen::Matrix3d Rf = actual_R_.transpose() * detail::rot_y(pitch);
         leg_inverse_kinematics(geometry_, side, rel, std::atan2(-Rf(2, 0), Rf(0, 0)), std::atan2(Rf(2, 1), Rf(2, 2)), qk);
       };
@@ -314,7 +321,9 @@ class ScriptedGait {
     const double v_goal = std::min(c_.speed, v_ + c_.speed_step);
     const double x_end = st.p.x() + c_.window_front;
     const Eigen::Vector3d from = hold_[static_cast<std::size_t>(o)].p;
-    const double swing = (target_.p - from).head<2>().norm();
+    // the swing's length: over, and up and down by what it must clear
+    const double top = path_top(h, from, target_.p);
+    const double swing = (target_.p - from).head<2>().norm() + 2 * top - hold_[static_cast<std::size_t>(o)].level - target_.level;
     const double ts = std::max(c_.min_swing_time, swing / c_.swing_speed);
     double x_start = std::max(st.p.x() + c_.window_back, x_);
     double v1 = std::max(0.05, v_goal);
@@ -351,16 +360,22 @@ class ScriptedGait {
     const int o = 1 - stance_;
     lift_ = to_heading(h.foot(o).position);
     // clearance: over the levels the foot left and aims for
+    clear_z_ = path_top(h, lift_, target_.p) + h.config().leg.sole_depth() + c_.clearance;
+  }
+
+  // the level the swing from a to b must clear: the higher of the two footholds' (and,
+  // terrain-aware, the highest ground the sole passes over on the way)
+  double path_top(const KinematicHarness& h, const Eigen::Vector3d& a, const Eigen::Vector3d& b) const {
+    const int o = 1 - stance_;
     double top = std::max(hold_[static_cast<std::size_t>(o)].level, target_.level);
-    if (c_.terrain_aware) {  // and over the highest ground the sole passes on its way
-      const Eigen::Vector3d a = lift_, b = target_.p;
+    if (c_.terrain_aware) {
       const int n = std::max(2, static_cast<int>(std::ceil((b - a).head<2>().norm() / 0.02)));
       for (int i = 0; i <= n; ++i) {
         const double u = static_cast<double>(i) / n;
         top = std::max(top, ground_level(h, a.x() + u * (b.x() - a.x()), a.y() + u * (b.y() - a.y()), 3));
       }
     }
-    clear_z_ = top + h.config().leg.sole_depth() + c_.clearance;
+    return top;
   }
 
   // the next foothold for foot o after stance st: a nominal step (shorter while the gait
@@ -404,7 +419,7 @@ class ScriptedGait {
   double ground_spread(const KinematicHarness& h, double x, double y, double& pitch) const {
     // (over the sole and a margin ahead and behind: an edge there is too close)
     constexpr int nx = 9, ny = 3;
-    const double x0 = sole_back() - kEdgeMargin, x1 = sole_front() + kEdgeMargin, hw = 0.025;
+    const double x0 = sole_back() - kEdgeMargin, x1 = sole_front() + kToeMargin, hw = 0.025;
     std::array<double, nx * ny> z{};
     std::array<double, nx> xs{};
     double mean_z = 0;
@@ -512,7 +527,8 @@ class ScriptedGait {
   static constexpr double kHeightBlend = 0.15;   ///< s to blend the height into a new phase
   static constexpr double kApproach = 0.02;      ///< the sole slows down this far above its foothold (m)
   static constexpr double kApproachSpeed = 0.2;  ///< and comes down at this (m/s)
-  static constexpr double kEdgeMargin = 0.02;     ///< aware: level ground this far around a sole (m)
+  static constexpr double kEdgeMargin = 0.02;     ///< aware: level ground this far behind a sole (m)
+  static constexpr double kToeMargin = 0.06;      ///< and this far ahead of it (a riser's edge)
   static constexpr int kSearchSteps = 8;          ///< aware: candidates either side of the nominal step
   static constexpr double kSearchSpacing = 0.01;  ///< m apart
 
