@@ -176,6 +176,49 @@ TEST_CASE("the flat-ground gait fails stairs up, gap and hurdle at mid difficult
   }
 }
 
+TEST_CASE("the flat-ground gait falls at a gap's edge, the task ending the episode there") {
+  // a smooth runway (no roughness: the walk is not chaotic) whose first gap is 0.45 m wide
+  Rng rng(11);
+  TerrainTileConfig tile;
+  tile.length = 18.0;
+  tile.width = 3.0;
+  tile.roughness = false;
+  const Terrain gap = generate_terrain(TerrainType::Gap, 0.5, tile, rng);
+  REQUIRE(!gap.features.feature_x.empty());
+  KinematicHarness h;
+  REQUIRE(h.set_terrain(std::make_shared<Heightfield>(gap.field)).ok());
+  TaskConfig tc;
+  tc.obs_noise.enabled = false;
+  tc.height_noise_enabled = false;
+  tc.randomization.enabled = false;
+  tc.action_delay_max = 0;
+  tc.commands.fixed = true;
+  tc.commands.fixed_vx = 0.8;
+  LocomotionTask<KinematicHarness> task(tc, g1_description());
+  REQUIRE(task.bind(h).ok());
+  EpisodeSpec sp;
+  sp.x = 1.0;
+  sp.y = 1.5;
+  sp.terrain = TerrainType::Gap;
+  sp.difficulty = 0.5;
+  Rng r(5);
+  task.reset(h, sp, r);
+  ScriptedGait g;
+  g.reset(h);
+  const Vector<double> a = Vector<double>::Zero(12);
+  StepOutcome o;
+  for (int i = 0; i < 1000 && !o.terminated && !o.truncated; ++i)
+    o = task.step_with_commands(h, a, [&g](const KinematicHarness& hh, JointCommand& c) { g.command(hh, c); }, r);
+  const double edge = gap.features.feature_x[0];
+  const double low_foot = std::min(h.foot(0).position.z(), h.foot(1).position.z());
+  INFO("ended " << std::string(to_string(o.end)) << " at x " << h.base_pose().position.x() << ", first gap at " << edge
+                << ", lowest foot at z " << low_foot);
+  CHECK(o.terminated);  // a fall (forward into the gap: tilt or below the gap-fall height)
+  CHECK((o.end == EpisodeEnd::Tilt || o.end == EpisodeEnd::FellIntoGap));
+  CHECK(h.base_pose().position.x() > edge - 0.5);  // at its edge (it walks a plane: see above)
+  CHECK(h.base_pose().position.x() < edge + 0.5);
+}
+
 TEST_CASE("the terrain-aware gait walks rough flat and sloped runways at mid difficulty") {
   BenchmarkConfig c;
   c.terrains = {TerrainType::Flat, TerrainType::Slope};
