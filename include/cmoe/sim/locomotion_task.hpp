@@ -41,7 +41,7 @@
 #include <array>      // array
 #include <cmath>      // abs, asin, isfinite
 #include <string>       // string
-#include <type_traits>  // void_t
+#include <type_traits>  // void_t, is_same, decay
 #include <utility>      // declval
 #include <vector>       // vector
 
@@ -282,7 +282,7 @@ class LocomotionTask {
   /// One policy step with `action` (n_joints values, the description's order; non-finite
   /// values count as 0). Returns the reward and whether the episode ended.
   StepOutcome step(A& adapter, const ConstVectorRef<double>& action, Rng& rng) {
-    return step_impl(adapter, action, rng, [](const A&, JointCommand&) {});
+    return step_impl(adapter, action, rng, KeepCommand{});
   }
 
   /// One policy step whose joint commands come from `command(adapter, JointCommand& cmd)`,
@@ -296,8 +296,13 @@ class LocomotionTask {
   }
 
  private:
+  struct KeepCommand {  // step(): the PD command as the action gives it
+    void operator()(const A&, JointCommand&) const noexcept {}
+  };
   template <class CommandFn>
   StepOutcome step_impl(A& adapter, const ConstVectorRef<double>& action, Rng& rng, CommandFn&& command) {
+    // without a controller of its own the command changes only where the delayed targets end
+    constexpr bool keep = std::is_same_v<std::decay_t<CommandFn>, KeepCommand>;
     CMOE_ASSERT(bound_, "LocomotionTask::step: bind() the adapter first");
     const Index n = r_.n_joints();
     st_.last_last_action = st_.last_action;
@@ -325,22 +330,24 @@ class LocomotionTask {
     if (push) push_dv = Eigen::Vector3d(rng.uniform(-dr.push_velocity, dr.push_velocity), rng.uniform(-dr.push_velocity, dr.push_velocity), 0);
     const double pdt = adapter.physics_dt();
     for (Index k = 0; k < r_.decimation; ++k) {
-      const Vector<double>& t = k < delay_ ? prev_targets_ : targets_;
-      for (Index i = 0; i < n; ++i) {
-        const JointSpec& j = r_.joints[static_cast<std::size_t>(i)];
-        cmd_.q(i) = t(i);
-        cmd_.qd(i) = 0;
-        cmd_.kp(i) = j.kp * kp_scale_;
-        cmd_.kd(i) = j.kd * kd_scale_;
-        cmd_.tau_ff(i) = 0;
-      }
       JointCommand& ac = adapter_command_;
-      if (ac.size() != n) ac = JointCommand::zeros(n);
-      remap_.invert(cmd_.q, ac.q);
-      remap_.invert(cmd_.qd, ac.qd);
-      remap_.invert(cmd_.kp, ac.kp);
-      remap_.invert(cmd_.kd, ac.kd);
-      remap_.invert(cmd_.tau_ff, ac.tau_ff);
+      if (!keep || k == 0 || k == delay_) {
+        const Vector<double>& t = k < delay_ ? prev_targets_ : targets_;
+        for (Index i = 0; i < n; ++i) {
+          const JointSpec& j = r_.joints[static_cast<std::size_t>(i)];
+          cmd_.q(i) = t(i);
+          cmd_.qd(i) = 0;
+          cmd_.kp(i) = j.kp * kp_scale_;
+          cmd_.kd(i) = j.kd * kd_scale_;
+          cmd_.tau_ff(i) = 0;
+        }
+        if (ac.size() != n) ac = JointCommand::zeros(n);
+        remap_.invert(cmd_.q, ac.q);
+        remap_.invert(cmd_.qd, ac.qd);
+        remap_.invert(cmd_.kp, ac.kp);
+        remap_.invert(cmd_.kd, ac.kd);
+        remap_.invert(cmd_.tau_ff, ac.tau_ff);
+      }
       command(static_cast<const A&>(adapter), ac);
       adapter.set_joint_command(ac);
       Eigen::Vector3d f = disturbance_;

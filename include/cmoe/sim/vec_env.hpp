@@ -158,13 +158,18 @@ class SimVecEnv final : public VecEnv<S> {
     tasks_[k].reset(adapters_[k], sp, r);
   }
 
-  void write_obs(Index e, EnvBuffers<S>& out) {
+  // (`critic_is_next`: the critic observation is the one just written to next_critic_obs)
+  void write_obs(Index e, EnvBuffers<S>& out, bool critic_is_next = false) {
     const LocomotionTask<A>& t = tasks_[static_cast<std::size_t>(e)];
     Vector<float>& a = scratch_actor();
-    Vector<float>& c = scratch_critic();
     t.actor_observation(a);
-    t.critic_observation(c);
     out.actor_obs.col(e) = a.cast<S>();
+    if (critic_is_next) {
+      out.critic_obs.col(e) = out.next_critic_obs.col(e);
+      return;
+    }
+    Vector<float>& c = scratch_critic();
+    t.critic_observation(c);
     out.critic_obs.col(e) = c.cast<S>();
   }
   // per-thread scratch vectors (one per thread that touches them)
@@ -190,12 +195,13 @@ class SimVecEnv final : public VecEnv<S> {
     Vector<float>& c = scratch_critic();
     t.critic_observation(c);
     out.next_critic_obs.col(e) = c.cast<S>();
-    if (o.terminated || o.truncated) {
+    const bool ended = o.terminated || o.truncated;
+    if (ended) {
       if (c_.curriculum_enabled)
         levels_[k] = next_terrain_level(levels_[k], t.progress(), t.state().command.x(), c_.curriculum, rngs_[k]);
       start_episode(e);
     }
-    write_obs(e, out);
+    write_obs(e, out, !ended);  // no reset: the next critic observation is the critic's
   }
 
   SimVecEnvConfig c_;
