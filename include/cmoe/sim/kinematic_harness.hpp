@@ -29,7 +29,8 @@
 ///      (a horizontal contact force), and beyond `trip_depth` a trip, counted as an illegal
 ///      contact (a body part other than the sole struck the world).
 ///   5. Tipping. The zero-moment point p = c - (z_c / g) c'' (c'' from the stance leg's joint
-///      rates; quasi-static, c'' = 0, in double support) is checked against the support polygon
+///      rates and the stance foot's turn while it settles; quasi-static, c'' = 0, in double
+///      support) is checked against the support polygon
 ///      (the supporting sole points of the feet in contact, widened by the support margins). Outside it, the robot tips
 ///      about the support like an inverted pendulum (displacement d'' = g / z_c e + F_ext / M,
 ///      e the ZMP's distance outside); the tilt |d| / z_c about z x d composes into the base
