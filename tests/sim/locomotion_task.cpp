@@ -6,6 +6,7 @@
 
 #include "cmoe/sim/kinematic_harness.hpp"
 #include "cmoe/sim/locomotion_task.hpp"
+#include "../support/quiet_task.hpp"
 
 #include <doctest/doctest.h>
 
@@ -16,22 +17,11 @@ using namespace cmoe;
 
 namespace {
 
-TaskConfig quiet_config() {
-  TaskConfig c;
-  c.obs_noise.enabled = false;
-  c.height_noise_enabled = false;
-  c.randomization.enabled = false;
-  c.action_delay_max = 0;
-  c.commands.fixed = true;
-  c.commands.fixed_vx = 0.8;
-  return c;
-}
-
 struct Setup {
   KinematicHarness sim;
   LocomotionTask<KinematicHarness> task;
   Rng rng{7};
-  explicit Setup(const TaskConfig& c = quiet_config()) : task(c, g1_description()) {
+  explicit Setup(const TaskConfig& c = test::quiet_task_config()) : task(c, g1_description()) {
     REQUIRE(task.bind(sim).ok());
     EpisodeSpec sp;
     sp.x = 1.0;
@@ -129,7 +119,7 @@ TEST_CASE("the heading command turns into a yaw-rate command, clipped") {
 }
 
 TEST_CASE("a time-out truncates, a fall terminates") {
-  TaskConfig c = quiet_config();
+  TaskConfig c = test::quiet_task_config();
   c.episode_seconds = 0.1;
   Setup s(c);
   StepOutcome o;
@@ -144,7 +134,7 @@ TEST_CASE("a time-out truncates, a fall terminates") {
   CHECK(o.end == EpisodeEnd::TimeOut);
   CHECK(steps == 5);
   // the paper's "1 degree" limit ends an episode as soon as the robot tilts a little
-  TaskConfig t = quiet_config();
+  TaskConfig t = test::quiet_task_config();
   t.termination.tilt_limit = 3.14159265358979323846 / 180.0;
   Setup s2(t);
   Vector<double> lean = Vector<double>::Zero(12);
@@ -180,7 +170,7 @@ TEST_CASE("the height map reads the terrain at the map's points") {
   for (Index i = 27; i < hf->nx(); ++i) hf->heights.row(i).setConstant(0.2f);
   KinematicHarness sim;
   REQUIRE(sim.set_terrain(hf).ok());
-  LocomotionTask<KinematicHarness> task(quiet_config(), g1_description());
+  LocomotionTask<KinematicHarness> task(test::quiet_task_config(), g1_description());
   REQUIRE(task.bind(sim).ok());
   Rng rng(1);
   EpisodeSpec sp;
@@ -244,7 +234,7 @@ struct Reversed : KinematicHarness {
 
 TEST_CASE("joints are matched by name: an adapter in another order gives the same episode") {
   static_assert(is_simulator_adapter_v<Reversed>);
-  TaskConfig c = quiet_config();
+  TaskConfig c = test::quiet_task_config();
   KinematicHarness plain;
   Reversed rev;
   LocomotionTask<KinematicHarness> t1(c, g1_description());
@@ -296,7 +286,7 @@ TEST_CASE("task configs out of range are refused") {
 }
 
 TEST_CASE("domain randomisation draws the payload and the gains per episode") {
-  TaskConfig c = quiet_config();
+  TaskConfig c = test::quiet_task_config();
   c.randomization.enabled = true;
   c.randomization.push_interval_seconds = 0;
   c.randomization.disturbance_interval = 0;

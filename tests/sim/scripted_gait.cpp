@@ -8,6 +8,7 @@
 #include "cmoe/sim/kinematic_harness.hpp"
 #include "cmoe/sim/locomotion_task.hpp"
 #include "cmoe/sim/scripted_gait.hpp"
+#include "../support/quiet_task.hpp"
 
 #include <doctest/doctest.h>
 
@@ -116,13 +117,7 @@ TEST_CASE("scripted gait configs out of range are refused") {
 }
 
 TEST_CASE("the task's physics-rate hook: a hook that keeps the command is step(), the gait walks through it") {
-  TaskConfig tc;
-  tc.obs_noise.enabled = false;
-  tc.height_noise_enabled = false;
-  tc.randomization.enabled = false;
-  tc.action_delay_max = 0;
-  tc.commands.fixed = true;
-  tc.commands.fixed_vx = 0.8;
+  const TaskConfig tc = test::quiet_task_config();
   EpisodeSpec sp;
   sp.x = 1.0;
   sp.y = 1.5;
@@ -187,13 +182,7 @@ TEST_CASE("the flat-ground gait falls at a gap's edge, the task ending the episo
   REQUIRE(!gap.features.feature_x.empty());
   KinematicHarness h;
   REQUIRE(h.set_terrain(std::make_shared<Heightfield>(gap.field)).ok());
-  TaskConfig tc;
-  tc.obs_noise.enabled = false;
-  tc.height_noise_enabled = false;
-  tc.randomization.enabled = false;
-  tc.action_delay_max = 0;
-  tc.commands.fixed = true;
-  tc.commands.fixed_vx = 0.8;
+  const TaskConfig tc = test::quiet_task_config();
   LocomotionTask<KinematicHarness> task(tc, g1_description());
   REQUIRE(task.bind(h).ok());
   EpisodeSpec sp;
