@@ -130,8 +130,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   const auto t0 = std::chrono::steady_clock::now();
-  cmoe::ScriptedGaitConfig gait;
-  gait.terrain_aware = controller == "aware";
+  const cmoe::ScriptedGaitConfig gait = controller == "aware" ? cmoe::terrain_aware_gait() : cmoe::ScriptedGaitConfig{};
   auto report = controller == "scripted" || controller == "aware" ? cmoe::run_benchmark_scripted(c, gait)
                                                                   : cmoe::run_benchmark(c, make);
   if (!report) {

@@ -208,15 +208,15 @@ TEST_CASE("the flat-ground gait falls at a gap's edge, the task ending the episo
   CHECK(h.base_pose().position.x() < edge + 0.5);
 }
 
-TEST_CASE("the terrain-aware gait walks rough flat and sloped runways at mid difficulty") {
+TEST_CASE("the terrain-aware gait walks rough flat, sloped and stairs-up runways at mid difficulty") {
   BenchmarkConfig c;
-  c.terrains = {TerrainType::Flat, TerrainType::Slope};
+  c.terrains = {TerrainType::Flat, TerrainType::Slope, TerrainType::StairsUp};
   c.robots = 4;
   c.runway_variants = 4;
   c.observation_noise = false;
   c.height_noise = false;
-  ScriptedGaitConfig aware;
-  aware.terrain_aware = true;
+  REQUIRE(c.difficulty == 0.5);
+  const ScriptedGaitConfig aware = terrain_aware_gait();
   REQUIRE(validate(aware).ok());
   auto rep = run_benchmark_scripted(c, aware);
   REQUIRE(rep.ok());
@@ -224,6 +224,7 @@ TEST_CASE("the terrain-aware gait walks rough flat and sloped runways at mid dif
     INFO(std::string(to_string(t.terrain)) << ": " << t.successes << " of 4, distance " << t.mean_distance);
     CHECK(t.successes >= 3);  // (the walk on rough ground is chaotic: not an exact count)
     CHECK(t.mean_distance > 7.0);
+    CHECK(t.ends[static_cast<std::size_t>(EpisodeEnd::TimeOut)] >= 3);  // walked the 20 s
   }
 }
 
@@ -237,9 +238,7 @@ TEST_CASE("the terrain-aware gait puts its feet on the stairs' treads, not acros
     rs.x = 1.0;
     rs.y = 1.5;
     h.reset(rs);
-    ScriptedGaitConfig gc;
-    gc.terrain_aware = aware;
-    ScriptedGait g(gc);
+    ScriptedGait g(aware ? terrain_aware_gait() : ScriptedGaitConfig{});
     g.reset(h);
     JointCommand cmd = JointCommand::zeros(12);
     Index on_treads = 0, landings = 0, partial = 0;

@@ -30,12 +30,16 @@
 ///
 /// With `terrain_aware` it also looks at the ground: the foothold is the nearest to the nominal
 /// step (within [min_step, max_step]) whose sole and a margin around it rest on level ground,
-/// the swing clears the highest ground along its path (up before over), and the foot lands in
-/// the plane of a slope.
+/// the swing clears the highest ground along its path (up before over, the rise and the
+/// descent at `lift_speed`: a rear leg lifting its foot up a stair is nearly straight, and a
+/// fast rise asks its knee for more than it can track), the foot lands in the plane of a
+/// slope, and double support is crossed at least at the gait's speed. terrain_aware_gait() is
+/// the configuration the benchmark runs.
 ///
 /// Stated limits: no balance feedback (a tilt is left to the harness's ankle strategy), no
-/// turning; it walks the runways' rough ground (both modes) and slopes (aware), not stairs,
-/// gaps or hurdles (steps beyond the legs' reach with a flat stance foot; docs/results.md).
+/// turning; it walks the runways' rough ground (both modes), slopes and stairs up (aware, one
+/// foot on each tread), not stairs down, gaps or hurdles (steps beyond the legs' reach with a
+/// flat stance foot, a stance knee beyond its range; docs/results.md).
 
 #include "cmoe/core/status.hpp"
 #include "cmoe/core/types.hpp"
@@ -71,6 +75,7 @@ struct ScriptedGaitConfig {
   double inset = 0.045;        ///< the pelvis's lateral distance inside the stance foot (m)
   double min_swing_time = 0.25;      ///< s
   double swing_speed = 2.4;          ///< average swing-foot speed at most (m/s)
+  double lift_speed = 1.8;           ///< aware: the swing's average vertical speed at most (m/s)
   double min_double_support = 0.10;  ///< s
   double speed_step = 0.2;           ///< the speed grows by at most this per step (m/s)
   double tracking_bandwidth = 40.0;  ///< joint tracking (rad/s), see track()
@@ -78,8 +83,8 @@ struct ScriptedGaitConfig {
   /// clearing the highest ground along its path, the foot landing in the plane of a slope.
   /// Off: the flat-ground gait (nominal footholds, clearance over the two footholds only).
   bool terrain_aware = false;
-  double min_step = 0.08;         ///< the aware search's step range, foothold to foothold (m)
-  double max_step = 0.28;
+  double min_step = 0.08;         ///< the aware search's step range, foothold to foothold (m):
+  double max_step = 0.32;         ///< up to a 0.30 m stair tread (one foot on each tread)
   double level_tolerance = 0.03;  ///< ground under a foothold's sole spread at most this (m)
 };
 
@@ -92,6 +97,7 @@ inline Status validate(const ScriptedGaitConfig& c) {
                              {"clearance", c.clearance},
                              {"min_swing_time", c.min_swing_time},
                              {"swing_speed", c.swing_speed},
+                             {"lift_speed", c.lift_speed},
                              {"min_double_support", c.min_double_support},
                              {"speed_step", c.speed_step},
                              {"tracking_bandwidth", c.tracking_bandwidth}})
@@ -105,6 +111,17 @@ inline Status validate(const ScriptedGaitConfig& c) {
   if (!(c.inset >= 0 && c.inset < c.step_width))
     return make_error(ErrorCode::OutOfRange, "inset", "in [0, step_width)", std::to_string(c.inset));
   return {};
+}
+
+/// The terrain-aware gait as the benchmark runs it (`cmoe_benchmark --controller aware`):
+/// faster than the flat-ground gait's defaults, so that one step per 0.30 m stair tread covers
+/// the benchmark's distance (docs/results.md).
+inline ScriptedGaitConfig terrain_aware_gait() {
+  ScriptedGaitConfig c;
+  c.terrain_aware = true;
+  c.speed = 0.7;
+  c.swing_speed = 3.0;
+  return c;
 }
 
 /// The scripted gait (see the file comment). Call reset() after the harness is reset, then
@@ -323,8 +340,13 @@ class ScriptedGait {
     const Eigen::Vector3d from = hold_[static_cast<std::size_t>(o)].p;
     // the swing's length: over, and up and down by what it must clear
     const double top = path_top(h, from, target_.p);
-    const double swing = (target_.p - from).head<2>().norm() + 2 * top - hold_[static_cast<std::size_t>(o)].level - target_.level;
-    const double ts = std::max(c_.min_swing_time, swing / c_.swing_speed);
+    const double over = (target_.p - from).head<2>().norm();
+    const double up = top - hold_[static_cast<std::size_t>(o)].level, down = top - target_.level;
+    // aware: the rise and the descent at their own speed (a rear leg lifting its foot up a
+    // stair is nearly straight: a fast rise asks its knee for more than it can track)
+    const double ts = c_.terrain_aware
+                          ? std::max(c_.min_swing_time, over / c_.swing_speed + (up + down + 2 * c_.clearance) / c_.lift_speed)
+                          : std::max(c_.min_swing_time, (over + up + down) / c_.swing_speed);
     double x_start = std::max(st.p.x() + c_.window_back, x_);
     double v1 = std::max(0.05, v_goal);
     for (int it = 0; it < 2; ++it) {
@@ -341,6 +363,9 @@ class ScriptedGait {
     v1_ = v1;
     const double d = x1_ - x0_;
     T_ = std::max(c_.min_double_support, (v0_ + v1_) > 1e-6 ? 2 * d / (v0_ + v1_) : 0.3);
+    // aware: at least at the gait's speed on average (the harness's double support is
+    // quasi-static; a long step after a slow single support would otherwise take as long)
+    if (c_.terrain_aware && d > 0) T_ = std::max(c_.min_double_support, std::min(T_, d / c_.speed));
     if (d < 1e-6 && v0_ + v1_ < 1e-6) T_ = 0.3;
     y0_ = y_;
     const double side = s == 0 ? 1.0 : -1.0;
@@ -361,6 +386,14 @@ class ScriptedGait {
     lift_ = to_heading(h.foot(o).position);
     // clearance: over the levels the foot left and aims for
     clear_z_ = path_top(h, lift_, target_.p) + h.config().leg.sole_depth() + c_.clearance;
+    // aware: the swing's rise, move over and descent take shares of its time in proportion to
+    // the time each needs at its speed (see swing_at)
+    const double rise = std::max(0.0, clear_z_ - lift_.z()) / c_.lift_speed;
+    const double over = (target_.p - lift_).head<2>().norm() / c_.swing_speed;
+    const double fall = std::max(0.0, clear_z_ - target_.p.z() - kApproach) / c_.lift_speed;
+    const double total = std::max(1e-9, rise + over + fall);
+    share_rise_ = rise / total;
+    share_over_ = over / total;
   }
 
   // the level the swing from a to b must clear: the higher of the two footholds' (and,
@@ -393,7 +426,8 @@ class ScriptedGait {
       // level ground, or failing that the most level one
       double best = x, best_spread = 1e300;
       const double lo = st.p.x() + c_.min_step, hi = st.p.x() + c_.max_step;
-      for (int i = 0; i <= 2 * kSearchSteps; ++i) {
+      const int n = static_cast<int>(std::ceil(std::max(x - lo, hi - x) / kSearchSpacing));
+      for (int i = 0; i <= 2 * n; ++i) {
         const int j = (i + 1) / 2 * (i % 2 == 1 ? 1 : -1);  // 0, +1, -1, +2, ...
         const double xc = x + j * kSearchSpacing;
         if (xc < lo || xc > hi) continue;
@@ -469,9 +503,24 @@ class ScriptedGait {
   Eigen::Vector3d swing_at(double t) const {
     const double u = std::max(0.0, t / T_);
     Eigen::Vector3d p = lift_;
-    // (aware: up before over, so that the toe clears a riser or a hurdle's face)
-    const double sm = c_.terrain_aware ? smoother(std::clamp((u - 0.3) / 0.45, 0.0, 1.0))
-                                       : smoother(std::clamp((u - 0.15) / 0.65, 0.0, 1.0));
+    if (c_.terrain_aware) {
+      // up, over, down in the shares of 90 % of the swing their lengths need, each starting
+      // as the one before is three quarters done (up before over: the toe clears a riser or a
+      // hurdle's face), then the same slow approach
+      const double b1 = 0.9 * share_rise_, b2 = 0.9 * (share_rise_ + share_over_);
+      const double r1 = b1 + 0.25 * (b2 - b1), h0 = 0.75 * b1, h1 = b2 + 0.25 * (0.9 - b2);
+      const double sm = h1 > h0 ? smoother(std::clamp((u - h0) / (h1 - h0), 0.0, 1.0)) : (u >= h0 ? 1.0 : 0.0);
+      p.head<2>() = lift_.head<2>() + sm * (target_.p.head<2>() - lift_.head<2>());
+      if (u < 0.9) {
+        const double zu = r1 > 0 ? smoother(std::clamp(u / r1, 0.0, 1.0)) : 1.0;
+        const double zd = 0.9 > b2 ? smoother(std::clamp((u - b2) / (0.9 - b2), 0.0, 1.0)) : 1.0;
+        p.z() = lift_.z() + (clear_z_ - lift_.z()) * zu + (target_.p.z() + kApproach - clear_z_) * zd;
+      } else {
+        p.z() = target_.p.z() + kApproach - kApproachSpeed * (u - 0.9) * T_;
+      }
+      return p;
+    }
+    const double sm = smoother(std::clamp((u - 0.15) / 0.65, 0.0, 1.0));
     p.head<2>() = lift_.head<2>() + sm * (target_.p.head<2>() - lift_.head<2>());
     // down onto the foothold with no speed left (a fast touchdown would carry the leg's
     // momentum into the support), then slowly on until the ground is found
@@ -529,7 +578,6 @@ class ScriptedGait {
   static constexpr double kApproachSpeed = 0.2;  ///< and comes down at this (m/s)
   static constexpr double kEdgeMargin = 0.02;     ///< aware: level ground this far behind a sole (m)
   static constexpr double kToeMargin = 0.06;      ///< and this far ahead of it (a riser's edge)
-  static constexpr int kSearchSteps = 8;          ///< aware: candidates either side of the nominal step
   static constexpr double kSearchSpacing = 0.01;  ///< m apart
 
   ScriptedGaitConfig c_;
@@ -545,6 +593,7 @@ class ScriptedGait {
   Foothold target_;                 ///< the swing foot's next foothold
   Eigen::Vector3d lift_ = Eigen::Vector3d::Zero();  ///< the swing foot where it lifted
   double clear_z_ = 0;                              ///< its height over the swing
+  double share_rise_ = 0.3, share_over_ = 0.4;       ///< aware: the swing's shares (swing_at)
   double t_ = 0, T_ = 0.3, Tss_ = 0.3;  ///< phase time, phase length, next single support's
   double elapsed_ = 0;                  ///< since reset
   double x_ = 0, v_ = 0, y_ = 0;        ///< the plan where a phase began
