@@ -291,12 +291,13 @@ class KinematicHarness {
   /// |F| on the left knee, right knee, left hip, right hip.
   void penalised_contacts(std::vector<double>& out) const { out.assign(penalised_.begin(), penalised_.end()); }
   double terrain_height(double x, double y) const noexcept {
-    return terrain_ ? static_cast<double>(height_at(*terrain_, x, y, HeightReadout::Bilinear)) : 0.0;
+    return terrain_ ? static_cast<double>(height_bilinear(*terrain_, x, y)) : 0.0;
   }
   void set_joint_command(const JointCommand& c) {
     if (c.q.size() != 12 || c.qd.size() != 12 || c.kp.size() != 12 || c.kd.size() != 12 || c.tau_ff.size() != 12)
       return;  // a malformed command is ignored; the previous one holds
-    if (!(c.q.allFinite() && c.qd.allFinite() && c.kp.allFinite() && c.kd.allFinite() && c.tau_ff.allFinite()))
+    // (a NaN or Inf anywhere makes its product with 0, and so the sum, NaN)
+    if (!std::isfinite(((c.q.array() + c.qd.array() + c.kp.array() + c.kd.array() + c.tau_ff.array()) * 0.0).sum()))
       return;
     cmd_ = c;
   }

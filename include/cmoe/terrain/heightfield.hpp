@@ -108,10 +108,28 @@ inline Index clamp_index(double g, Index lo, Index hi) noexcept {
 }
 }  // namespace detail
 
+/// The bilinear height at world (x, y): height_at(h, x, y, HeightReadout::Bilinear), the read-out
+/// simulators query per contact point (no dispatch; the point clamped onto the grid first).
+CMOE_REALTIME inline float height_bilinear(const Heightfield& h, double x, double y) noexcept {
+  const double gx = h.grid_x(x), gy = h.grid_y(y);
+  const double tx = static_cast<double>(h.nx() - 1), ty = static_cast<double>(h.ny() - 1);
+  const double cx = gx >= 0.0 ? std::min(gx, tx) : 0.0;  // (NaN reads the first cell)
+  const double cy = gy >= 0.0 ? std::min(gy, ty) : 0.0;
+  const Index px = std::min(static_cast<Index>(cx), h.nx() - 2);
+  const Index py = std::min(static_cast<Index>(cy), h.ny() - 2);
+  const double fx = cx - static_cast<double>(px), fy = cy - static_cast<double>(py);
+  const float* c0 = h.heights.data() + py * h.nx() + px;  // column py (heights is column-major)
+  const float* c1 = c0 + h.nx();
+  const double a = c0[0] * (1.0 - fx) + c0[1] * fx;
+  const double b = c1[0] * (1.0 - fx) + c1[1] * fx;
+  return static_cast<float>(a * (1.0 - fy) + b * fy);
+}
+
 /// The height at world (x, y) by the chosen read-out (see the file comment). Non-finite
 /// coordinates read cell (0, 0).
 CMOE_REALTIME inline float height_at(const Heightfield& h, double x, double y,
                                      HeightReadout r = HeightReadout::Bilinear) noexcept {
+  if (r == HeightReadout::Bilinear) return height_bilinear(h, x, y);
   const double gx = h.grid_x(x), gy = h.grid_y(y);
   const Index nx = h.nx(), ny = h.ny();
   const Index px = detail::clamp_index(std::floor(gx), 0, nx - 2);
@@ -129,14 +147,7 @@ CMOE_REALTIME inline float height_at(const Heightfield& h, double x, double y,
       const Index pm = px > 0 ? px - 1 : 0;
       return (2.0f * H(px, py) + H(px + 1, py) + H(pm, py)) / 4.0f;
     }
-    case HeightReadout::Bilinear: {
-      const double fx = std::clamp(gx - static_cast<double>(px), 0.0, 1.0);
-      const double fy = std::clamp(gy - static_cast<double>(py), 0.0, 1.0);
-      const double fxs = std::isfinite(fx) ? fx : 0.0, fys = std::isfinite(fy) ? fy : 0.0;
-      const double a = H(px, py) * (1.0 - fxs) + H(px + 1, py) * fxs;
-      const double b = H(px, py + 1) * (1.0 - fxs) + H(px + 1, py + 1) * fxs;
-      return static_cast<float>(a * (1.0 - fys) + b * fys);
-    }
+    case HeightReadout::Bilinear: break;  // (above)
   }
   return H(px, py);
 }
