@@ -6,7 +6,8 @@
 //
 //   cmoe_benchmark (MODEL | --controller zero|scripted|aware) [--robots N] [--difficulty D] [--terrains a,b,..]
 //                  [--seconds S] [--speed V] [--variants K] [--threads T] [--seed S]
-//                  [--tilt-limit RAD] [--no-noise] [--randomization] [--json FILE]
+//                  [--tilt-limit RAD] [--no-noise] [--randomization] [--harness NAME=VALUE]... [--json FILE]
+// (--harness: a HarnessConfig parameter, cmoe::set_harness_parameter's names; for sweeps)
 
 #include "cmoe/io.hpp"
 #include "cmoe/sim.hpp"
@@ -16,6 +17,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace {
@@ -25,7 +27,7 @@ int usage() {
                "usage: cmoe_benchmark (MODEL | --controller zero|scripted|aware) [--robots N] [--difficulty D]\n"
                "         [--terrains flat,slope,stairs_up,stairs_down,discrete,gap,hurdle,mix1,mix2]\n"
                "         [--seconds S] [--speed V] [--variants K] [--threads T] [--seed S]\n"
-               "         [--tilt-limit RAD] [--no-noise] [--randomization] [--json FILE]\n");
+               "         [--tilt-limit RAD] [--no-noise] [--randomization] [--harness NAME=VALUE]... [--json FILE]\n");
   return 2;
 }
 
@@ -50,7 +52,9 @@ bool parse_number(const char* s, double& out) {
 
 int main(int argc, char** argv) {
   cmoe::BenchmarkConfig c;
-  std::string model_path, controller, json_path;
+  cmoe::HarnessConfig hc;
+  std::string model_path, controller, json_path, overrides;
+  std::vector<std::pair<std::string, double>> override_list;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&](double& out) {
@@ -71,6 +75,21 @@ int main(int argc, char** argv) {
     else if (a == "--randomization") c.randomization = true;
     else if (a == "--controller" && i + 1 < argc) controller = argv[++i];
     else if (a == "--json" && i + 1 < argc) json_path = argv[++i];
+    else if (a == "--harness" && i + 1 < argc) {
+      const std::string kv = argv[++i];
+      const std::size_t eq = kv.find('=');
+      double x = 0;
+      if (eq == std::string::npos || !parse_number(kv.c_str() + eq + 1, x)) {
+        std::fprintf(stderr, "--harness: expected NAME=VALUE, got '%s'\n", kv.c_str());
+        return 2;
+      }
+      if (const cmoe::Status s = cmoe::set_harness_parameter(hc, kv.substr(0, eq), x); !s) {
+        std::fprintf(stderr, "--harness: %s\n", s.message().c_str());
+        return 2;
+      }
+      overrides += (overrides.empty() ? "" : ", ") + kv;
+      override_list.emplace_back(kv.substr(0, eq), x);
+    }
     else if (a == "--terrains" && i + 1 < argc) {
       c.terrains.clear();
       std::string list = argv[++i];
@@ -99,6 +118,10 @@ int main(int argc, char** argv) {
   if (model_path.empty() == controller.empty()) return usage();
   if (const cmoe::Status s = cmoe::validate(c); !s) {
     std::fprintf(stderr, "%s\n", s.message().c_str());
+    return 2;
+  }
+  if (const cmoe::Status s = cmoe::validate(hc); !s) {
+    std::fprintf(stderr, "--harness: %s\n", s.message().c_str());
     return 2;
   }
   std::function<cmoe::BatchController(cmoe::Index)> make;
@@ -131,21 +154,26 @@ int main(int argc, char** argv) {
   }
   const auto t0 = std::chrono::steady_clock::now();
   const cmoe::ScriptedGaitConfig gait = controller == "aware" ? cmoe::terrain_aware_gait() : cmoe::ScriptedGaitConfig{};
-  auto report = controller == "scripted" || controller == "aware" ? cmoe::run_benchmark_scripted(c, gait)
-                                                                  : cmoe::run_benchmark(c, make);
+  auto report = controller == "scripted" || controller == "aware" ? cmoe::run_benchmark_scripted(c, gait, hc)
+                                                                  : cmoe::run_benchmark(c, make, hc);
   if (!report) {
     std::fprintf(stderr, "%s\n", report.error().message().c_str());
     return 1;
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::printf("# %s: %ld robots per terrain, difficulty %.2f, %.1f m/s for %.0f s (success: >= %.0f%% of it), tilt limit %.3f rad, noise %s, "
-              "randomisation %s (%.1f s)\n",
+              "randomisation %s%s%s (%.1f s)\n",
               who.c_str(), static_cast<long>(c.robots), c.difficulty, c.speed, c.seconds, 100 * c.success_progress, c.tilt_limit,
-              c.observation_noise ? "on" : "off", c.randomization ? "on" : "off", secs);
+              c.observation_noise ? "on" : "off", c.randomization ? "on" : "off", overrides.empty() ? "" : ", harness ",
+              overrides.c_str(), secs);
   std::fputs(cmoe::io::benchmark_table(report.value()).c_str(), stdout);
   if (!json_path.empty()) {
     std::ofstream f(json_path);
-    f << cmoe::io::benchmark_report_json(report.value()).dump(2) << "\n";
+    nlohmann::json j = cmoe::io::benchmark_report_json(report.value());
+    j["controller"] = who;
+    j["harness_overrides"] = nlohmann::json::object();
+    for (const auto& [n, x] : override_list) j["harness_overrides"][n] = x;
+    f << j.dump(2) << "\n";
     if (!f) {
       std::fprintf(stderr, "%s: cannot write\n", json_path.c_str());
       return 1;

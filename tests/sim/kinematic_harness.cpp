@@ -12,6 +12,7 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <limits>
 #include <memory>
 
 using namespace cmoe;
@@ -318,4 +319,48 @@ TEST_CASE("malformed joint commands are ignored and bad configs are refused") {
   Heightfield broken = make_heightfield(4, 4, 0.05);
   broken.heights(1, 1) = std::nanf("");
   CHECK_FALSE(h.set_terrain(std::make_shared<Heightfield>(broken)).ok());
+}
+
+TEST_CASE("a command with a NaN or Inf anywhere is ignored: the previous command holds") {
+  JointCommand good = JointCommand::zeros(12);
+  KinematicHarness ref;
+  for (Index j = 0; j < 12; ++j) good.q(j) = ref.config().robot.joints[static_cast<std::size_t>(j)].default_position;
+  good.q(3) += 0.3;  // a knee bend, so that the command is not what the harness starts with
+  good.kp.setConstant(80);
+  good.kd.setConstant(2);
+  ref.set_joint_command(good);
+  for (int s = 0; s < 40; ++s) ref.step();
+  for (int field = 0; field < 5; ++field)
+    for (double bad : {std::nan(""), std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()}) {
+      KinematicHarness h;
+      h.set_joint_command(good);
+      JointCommand b = good;
+      Vector<double>* v[] = {&b.q, &b.qd, &b.kp, &b.kd, &b.tau_ff};
+      (*v[field])(7) = bad;
+      h.set_joint_command(b);
+      for (int s = 0; s < 40; ++s) h.step();
+      INFO("field " << field << " = " << bad);
+      CHECK((h.base_pose().position - ref.base_pose().position).norm() == 0.0);
+    }
+}
+
+TEST_CASE("harness parameters by name: set, scaled, unknown names and bad values refused") {
+  HarnessConfig c;
+  REQUIRE(set_harness_parameter(c, "contact_epsilon", 0.02).ok());
+  CHECK(c.contact_epsilon == 0.02);
+  REQUIRE(set_harness_parameter(c, "support_margin_y", 0.12).ok());
+  CHECK(c.support_margin_y == 0.12);
+  const std::array<double, 6> before = c.joint_inertia;
+  REQUIRE(set_harness_parameter(c, "joint_inertia_scale", 2.0).ok());
+  for (std::size_t i = 0; i < 6; ++i) CHECK(c.joint_inertia[i] == 2.0 * before[i]);
+  CHECK(validate(c).ok());
+  const Status unknown = set_harness_parameter(c, "contact_epsilom", 0.01);
+  CHECK_FALSE(unknown.ok());
+  CHECK(unknown.message().find("contact_epsilom") != std::string::npos);
+  CHECK(unknown.message().find("contact_epsilon") != std::string::npos);  // the known names listed
+  REQUIRE(set_harness_parameter(c, "contact_epsilon", -0.01).ok());        // stored; validate() refuses it
+  CHECK_FALSE(validate(c).ok());
+  c = HarnessConfig{};
+  REQUIRE(set_harness_parameter(c, "joint_inertia_scale", 0.0).ok());
+  CHECK(validate(c).message().find("joint_inertia") != std::string::npos);
 }

@@ -31,6 +31,7 @@ except ImportError:
 import cmoe_file  # noqa: E402
 import cmoe_twin  # noqa: E402
 import export_checkpoint  # noqa: E402
+import harness_sensitivity  # noqa: E402
 
 
 class MsgpackCodec(unittest.TestCase):
@@ -163,6 +164,25 @@ class Fixtures(unittest.TestCase):
 
     def test_ppo_fixture(self):
         self.regenerate("make_ppo_golden.py", ["ppo.json"])
+
+
+class SensitivityFlips(unittest.TestCase):
+    @staticmethod
+    def result(lo, hi):
+        return {"t": {"success_ci95": [lo, hi], "success_rate": 0.5 * (lo + hi)}}
+
+    def test_a_reversal_with_intervals_apart_both_times_is_a_flip(self):
+        ref = {"a": self.result(0.8, 0.9), "b": self.result(0.1, 0.2)}
+        flipped = {"a": self.result(0.1, 0.2), "b": self.result(0.8, 0.9)}
+        self.assertEqual(harness_sensitivity.flips(ref, flipped, ["a", "b"], "t"), [("a", "b")])
+        self.assertEqual(harness_sensitivity.flips(ref, ref, ["a", "b"], "t"), [])
+
+    def test_overlapping_intervals_are_not_a_flip(self):
+        ref = {"a": self.result(0.8, 0.9), "b": self.result(0.1, 0.2)}
+        close = {"a": self.result(0.4, 0.6), "b": self.result(0.5, 0.7)}  # reversed, not apart
+        self.assertEqual(harness_sensitivity.flips(ref, close, ["a", "b"], "t"), [])
+        tied = {"a": self.result(0.1, 0.3), "b": self.result(0.2, 0.4)}  # apart only under the setting
+        self.assertEqual(harness_sensitivity.flips(tied, ref, ["a", "b"], "t"), [])
 
 
 if __name__ == "__main__":

@@ -64,6 +64,7 @@ CMOE_EIGEN_INCLUDE_END
 #include <cmath>      // sqrt, isfinite
 #include <memory>     // shared_ptr
 #include <string>     // string
+#include <utility>    // pair
 #include <vector>     // vector
 
 namespace cmoe {
@@ -148,6 +149,49 @@ inline Status validate(const HarnessConfig& c) {
   if (!(c.acceleration_filter <= 1.0))
     return make_error(ErrorCode::OutOfRange, "acceleration_filter", "in (0, 1]", std::to_string(c.acceleration_filter));
   return {};
+}
+
+/// The harness's scalar parameters by name, for sweeps and command lines (`cmoe_benchmark
+/// --harness name=value`): every double of HarnessConfig under its own name, and
+/// `joint_inertia_scale`, which multiplies all six joint inertias. An unknown name is an
+/// error naming the known ones; the value is checked with the rest by validate().
+inline Status set_harness_parameter(HarnessConfig& c, const std::string& name, double value) {
+  if (name == "joint_inertia_scale") {
+    for (double& i : c.joint_inertia) i *= value;
+    return {};
+  }
+  const std::pair<const char*, double*> fields[] = {{"physics_dt", &c.physics_dt},
+                                                    {"stance_inertia_scale", &c.stance_inertia_scale},
+                                                    {"body_inertia_coupling", &c.body_inertia_coupling},
+                                                    {"load_scale", &c.load_scale},
+                                                    {"payload", &c.payload},
+                                                    {"com_height", &c.com_height},
+                                                    {"gravity", &c.gravity},
+                                                    {"contact_epsilon", &c.contact_epsilon},
+                                                    {"lift_height", &c.lift_height},
+                                                    {"support_epsilon", &c.support_epsilon},
+                                                    {"climb_tolerance", &c.climb_tolerance},
+                                                    {"trip_depth", &c.trip_depth},
+                                                    {"recover_time", &c.recover_time},
+                                                    {"support_margin_x", &c.support_margin_x},
+                                                    {"support_margin_y", &c.support_margin_y},
+                                                    {"settle_time", &c.settle_time},
+                                                    {"blend_time", &c.blend_time},
+                                                    {"acceleration_filter", &c.acceleration_filter},
+                                                    {"max_acceleration", &c.max_acceleration},
+                                                    {"thigh_radius", &c.thigh_radius},
+                                                    {"shank_radius", &c.shank_radius},
+                                                    {"pelvis_radius", &c.pelvis_radius},
+                                                    {"penalised_clearance", &c.penalised_clearance}};
+  std::string known = "joint_inertia_scale";
+  for (const auto& [n, field] : fields) {
+    if (name == n) {
+      *field = value;
+      return {};
+    }
+    known += std::string(", ") + n;
+  }
+  return make_error(ErrorCode::InvalidArgument, "harness parameter", "one of " + known, name);
 }
 
 /// What happened inside the harness, cumulative since the last reset (for tests and analysis).
