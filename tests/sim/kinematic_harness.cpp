@@ -262,6 +262,11 @@ struct WorldFrameTwist : KinematicHarness {
     return t;
   }
 };
+// an adapter whose heightfield hook hands out another terrain than the one it reads
+struct OtherHeightfield : KinematicHarness {
+  std::shared_ptr<Heightfield> other = std::make_shared<Heightfield>(make_heightfield(80, 80, 0.05, 0.0, 0.0, 0.05f));
+  const Heightfield* terrain() const { return other.get(); }
+};
 // an adapter whose joints have other names
 struct Renamed : KinematicHarness {
   std::vector<std::string> joint_names() const {
@@ -282,6 +287,12 @@ TEST_CASE("the adapter checks catch a world-frame velocity and unknown joint nam
   const Status s2 = check_adapter(r, r.config().robot);
   CHECK_FALSE(s2.ok());
   CHECK(s2.message().find("joint_names") != std::string::npos);
+  static_assert(has_heightfield_terrain_v<OtherHeightfield>);
+  OtherHeightfield o;
+  REQUIRE(o.set_terrain(std::make_shared<Heightfield>(make_heightfield(80, 80, 0.05))).ok());
+  const Status s3 = check_adapter(o, o.config().robot);
+  CHECK_FALSE(s3.ok());
+  CHECK(s3.message().find("terrain") != std::string::npos);
 }
 
 namespace {

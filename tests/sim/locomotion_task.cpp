@@ -307,3 +307,44 @@ TEST_CASE("domain randomisation draws the payload and the gains per episode") {
   c.randomization.payload_max = 1;
   CHECK_FALSE(validate(c).ok());
 }
+
+namespace {
+// the harness without its heightfield hook: the task reads the terrain point by point
+struct PointQueriesOnly : KinematicHarness {
+  const Heightfield* terrain() const = delete;
+};
+}  // namespace
+
+TEST_CASE("the task's height maps are the same through the heightfield hook and point by point") {
+  static_assert(has_heightfield_terrain_v<KinematicHarness>);
+  static_assert(!has_heightfield_terrain_v<PointQueriesOnly>);
+  Rng trng(5);
+  auto hf = std::make_shared<Heightfield>(make_runway(TerrainType::StairsUp, 0.5, trng).field);
+  KinematicHarness fast;
+  PointQueriesOnly slow;
+  REQUIRE(fast.set_terrain(hf).ok());
+  REQUIRE(slow.set_terrain(hf).ok());
+  TaskConfig c;  // the height noise on: offsets, yaw noise, salt and pepper, additive, delay
+  REQUIRE(c.height_noise_enabled);
+  LocomotionTask<KinematicHarness> ta(c, g1_description());
+  LocomotionTask<PointQueriesOnly> tb(c, g1_description());
+  REQUIRE(ta.bind(fast).ok());
+  REQUIRE(tb.bind(slow).ok());
+  Rng ra(3), rb(3);
+  EpisodeSpec sp;
+  sp.x = 1.8;  // the map over the first risers
+  sp.y = 1.5;
+  sp.yaw = 0.3;
+  sp.terrain = TerrainType::StairsUp;
+  sp.difficulty = 0.5;
+  ta.reset(fast, sp, ra);
+  tb.reset(slow, sp, rb);
+  const Vector<double> a = Vector<double>::Zero(12);
+  for (int s = 0; s < 25; ++s) {
+    CHECK((ta.heights() - tb.heights()).cwiseAbs().maxCoeff() <= 1e-6f);
+    CHECK((ta.clean_heights() - tb.clean_heights()).cwiseAbs().maxCoeff() <= 1e-6f);
+    (void)ta.step(fast, a, ra);
+    (void)tb.step(slow, a, rb);
+  }
+  CHECK(ta.clean_heights().maxCoeff() > 0.1f);  // it saw the stairs
+}

@@ -83,3 +83,41 @@ TEST_CASE("elevation map: the relative frame clips") {
   c.dx = 0;
   CHECK_FALSE(validate(c).ok());
 }
+
+TEST_CASE("elevation map: the stepped bilinear sampler equals the per-point read-out") {
+  // rough ground with an edge, both frames, turned maps, offsets and points off the grid
+  Heightfield h = make_heightfield(120, 90, 0.05, -1.0, -0.5);
+  for (Index i = 0; i < h.nx(); ++i)
+    for (Index j = 0; j < h.ny(); ++j)
+      h.heights(i, j) = static_cast<float>(0.03 * std::sin(1.7 * i + 0.3 * j) + (i > 60 ? 0.2 : 0.0));
+  for (HeightFrame frame : {HeightFrame::Absolute, HeightFrame::RelativeToBase})
+    for (double yaw : {0.0, 0.4, -2.9})
+      for (double x : {0.3, 2.2, 5.9, -3.0}) {  // (the last two: points beyond the grid)
+        ElevationMapConfig c;
+        c.frame = frame;
+        c.yaw = YawAlignment::RobotYawPlusNoise;
+        MapPose p;
+        p.x = x;
+        p.y = 1.2;
+        p.z = 0.8;
+        p.yaw = yaw;
+        p.yaw_noise = 0.05;
+        p.offset_x = 0.013;
+        p.offset_y = -0.021;
+        Vector<float> a(c.size()), b(c.size());
+        sample_elevation_map_with([&](double wx, double wy) { return height_bilinear(h, wx, wy); }, c, p, a);
+        sample_elevation_map_bilinear(h, c, p, b);
+        INFO("yaw " << yaw << ", x " << x);
+        CHECK((a - b).cwiseAbs().maxCoeff() <= 1e-6f);
+        CHECK(a.cwiseAbs().maxCoeff() > 0.0f);
+      }
+  // a non-finite pose reads the first cell, as the per-point read-out does
+  ElevationMapConfig c;
+  MapPose bad;
+  bad.x = std::nan("");
+  Vector<float> a(c.size()), b(c.size());
+  sample_elevation_map_with([&](double wx, double wy) { return height_bilinear(h, wx, wy); }, c, bad, a);
+  sample_elevation_map_bilinear(h, c, bad, b);
+  CHECK(a == b);
+  CHECK(b.allFinite());
+}

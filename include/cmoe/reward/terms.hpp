@@ -82,8 +82,15 @@ struct RewardParams {
 
 namespace detail {
 inline double wrap_to_pi(double a) noexcept { return std::remainder(a, 2.0 * 3.14159265358979323846); }
-inline bool is_hip_roll_or_yaw(const std::string& n) {
-  return n.find("hip_roll") != std::string::npos || n.find("hip_yaw") != std::string::npos;
+// (one pass over the name, no search per word: this runs for every joint at every step)
+inline bool is_hip_roll_or_yaw(const std::string& n) noexcept {
+  const std::size_t L = n.size();
+  for (std::size_t i = 0; i + 7 <= L; ++i) {
+    if (n[i] != 'h' || n.compare(i, 4, "hip_") != 0) continue;
+    if (n.compare(i + 4, 3, "yaw") == 0) return true;
+    if (i + 8 <= L && n.compare(i + 4, 4, "roll") == 0) return true;
+  }
+  return false;
 }
 inline double sample_variance(const std::vector<double>& v) noexcept {
   if (v.size() < 2) return 0.0;

@@ -35,6 +35,13 @@
 ///   void step()                                  (mutable) one physics step
 ///   void reset(const ResetSpec&)                 (mutable) a new episode
 ///
+/// Optional, detected by `has_heightfield_terrain_v<A>`:
+///
+///   const Heightfield* terrain()                 the heightfield terrain_height reads
+///                                                bilinearly (height_bilinear), or null; the task
+///                                                then samples its height maps from it directly
+///                                                (check_adapter verifies the two agree)
+///
 /// `is_simulator_adapter_v<A>` tells whether `A` has all of these with the right types;
 /// `check_simulator_adapter<A>()` static-asserts each one with a message naming it. With C++20
 /// the same is the concept `cmoe::SimulatorAdapter`.
@@ -52,6 +59,8 @@ CMOE_EIGEN_INCLUDE_END
 #include <vector>       // vector
 
 namespace cmoe {
+
+struct Heightfield;  // terrain/heightfield.hpp
 
 /// Base pose in the world.
 struct BasePose {
@@ -172,7 +181,17 @@ struct has_actuation<A, std::void_t<decltype(std::declval<A&>().set_joint_comman
                                     decltype(std::declval<A&>().step()),
                                     decltype(std::declval<A&>().reset(std::declval<const ResetSpec&>()))>>
     : std::true_type {};
+
+template <class A, class = void>
+struct has_heightfield_terrain : std::false_type {};
+template <class A>
+struct has_heightfield_terrain<A, std::void_t<decltype(std::declval<const A&>().terrain())>>
+    : std::is_same<decltype(std::declval<const A&>().terrain()), const Heightfield*> {};
 }  // namespace detail
+
+/// Whether `A` exposes the heightfield its terrain_height reads (optional; see the file comment).
+template <class A>
+inline constexpr bool has_heightfield_terrain_v = detail::has_heightfield_terrain<A>::value;
 
 /// Whether `A` implements the whole adapter contract (see the file comment).
 template <class A>

@@ -23,6 +23,7 @@
 #include "cmoe/robot/description.hpp"
 #include "cmoe/robot/robot_state.hpp"
 #include "cmoe/sim/adapter.hpp"
+#include "cmoe/terrain/heightfield.hpp"
 
 #include <algorithm>  // sort
 #include <cmath>   // abs, isfinite
@@ -108,6 +109,18 @@ Status check_adapter(A& a, const RobotDescription& r, const AdapterCheckOptions&
   const double height = p.position.z() - ground;
   if (!(height > 0.5 && height < 1.0))
     return detail::adapter_fail("reset/height", "the pelvis 0.5-1.0 m above the terrain", std::to_string(height));
+  if constexpr (has_heightfield_terrain_v<A>) {
+    // the heightfield it exposes is the one terrain_height reads
+    if (const Heightfield* hf = a.terrain()) {
+      for (int i = 0; i < 64; ++i) {
+        const double x = p.position.x() + 0.037 * (i % 8) - 0.13, y = p.position.y() + 0.041 * (i / 8) - 0.16;
+        const double want = a.terrain_height(x, y), got = static_cast<double>(height_bilinear(*hf, x, y));
+        if (!(std::abs(want - got) <= 1e-6))
+          return detail::adapter_fail("terrain", "terrain_height equal to the bilinear read of terrain()",
+                                      std::to_string(want) + " against " + std::to_string(got));
+      }
+    }
+  }
   double lowest = 1e300;
   for (Index k = 0; k < a.n_feet(); ++k)
     for (const auto& s : a.foot(k).sole_points) lowest = std::min(lowest, s.z() - a.terrain_height(s.x(), s.y()));

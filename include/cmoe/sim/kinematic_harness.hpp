@@ -208,9 +208,9 @@ struct HarnessEvents {
 };
 
 namespace detail {
-// the vector from the nearest point of the convex hull of pts[0..n) to p; zero inside
-inline Eigen::Vector2d outside_hull(const std::array<Eigen::Vector2d, 8>& pts_in, int n, const Eigen::Vector2d& p) {
-  if (n <= 0) return Eigen::Vector2d::Zero();
+// the convex hull of pts[0..n) (n <= 8), counter-clockwise, into hull; returns its size
+inline int convex_hull(const std::array<Eigen::Vector2d, 8>& pts_in, int n, std::array<Eigen::Vector2d, 17>& hull) {
+  if (n <= 0) return 0;
   std::array<Eigen::Vector2d, 8> pts = pts_in;
   for (int i = 1; i < n; ++i)  // insertion sort by (x, y); n <= 8
     for (int j = i; j > 0; --j) {
@@ -222,9 +222,8 @@ inline Eigen::Vector2d outside_hull(const std::array<Eigen::Vector2d, 8>& pts_in
   auto cross = [](const Eigen::Vector2d& o, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
     return (a.x() - o.x()) * (b.y() - o.y()) - (a.y() - o.y()) * (b.x() - o.x());
   };
-  std::array<Eigen::Vector2d, 17> hull;
   int k = 0;
-  for (int i = 0; i < n; ++i) {  // monotone chain, counter-clockwise
+  for (int i = 0; i < n; ++i) {  // monotone chain
     while (k >= 2 && cross(hull[k - 2], hull[k - 1], pts[i]) <= 1e-12) --k;
     hull[k++] = pts[i];
   }
@@ -232,7 +231,16 @@ inline Eigen::Vector2d outside_hull(const std::array<Eigen::Vector2d, 8>& pts_in
     while (k >= t && cross(hull[k - 2], hull[k - 1], pts[i]) <= 1e-12) --k;
     hull[k++] = pts[i];
   }
-  const int m = std::max(1, k - 1);  // the last point repeats the first
+  return std::max(1, k - 1);  // (the last point repeated the first)
+}
+
+// the vector from the nearest point of the convex polygon hull[0..m) (counter-clockwise, as
+// convex_hull makes it) to p; zero inside
+inline Eigen::Vector2d outside_convex(const std::array<Eigen::Vector2d, 17>& hull, int m, const Eigen::Vector2d& p) {
+  if (m <= 0) return Eigen::Vector2d::Zero();
+  auto cross = [](const Eigen::Vector2d& o, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+    return (a.x() - o.x()) * (b.y() - o.y()) - (a.y() - o.y()) * (b.x() - o.x());
+  };
   if (m >= 3) {
     bool inside = true;
     for (int i = 0; i < m && inside; ++i) inside = cross(hull[i], hull[(i + 1) % m], p) >= 0;
@@ -264,7 +272,7 @@ class KinematicHarness {
     CMOE_ASSERT(validate(c_).ok(), "KinematicHarness: invalid HarnessConfig (check validate())");
     mass_ = c_.robot.mass + c_.payload;
     names_ = c_.robot.joint_names();
-    cmd_ = JointCommand::zeros(12);
+    cmd_ = FixedCommand{};
     for (Index i = 0; i < 12; ++i) {
       const JointSpec& j = c_.robot.joints[static_cast<std::size_t>(i)];
       cmd_.q(i) = j.default_position;
@@ -343,7 +351,11 @@ class KinematicHarness {
     // (a NaN or Inf anywhere makes its product with 0, and so the sum, NaN)
     if (!std::isfinite(((c.q.array() + c.qd.array() + c.kp.array() + c.kd.array() + c.tau_ff.array()) * 0.0).sum()))
       return;
-    cmd_ = c;
+    cmd_.q = c.q;  // (fixed-size copies: this runs every physics step)
+    cmd_.qd = c.qd;
+    cmd_.kp = c.kp;
+    cmd_.kd = c.kd;
+    cmd_.tau_ff = c.tau_ff;
   }
   void apply_base_force(const Eigen::Vector3d& f) noexcept {
     if (f.allFinite()) ext_force_ += f;
@@ -753,8 +765,10 @@ class KinematicHarness {
     Eigen::Vector2d a = double_support() ? Eigen::Vector2d::Zero() : Eigen::Vector2d(acc_kin_.head<2>());
     if (a.norm() > c_.max_acceleration) a *= c_.max_acceleration / a.norm();
     const Eigen::Vector2d zmp = c.head<2>() - tip_ - (zc / c_.gravity) * (a - fext);
-    const Eigen::Vector2d e = detail::outside_hull(pts, n, zmp + tip_);
-    const Eigen::Vector2d ec = detail::outside_hull(pts, n, zmp + tip_ + tip_v_ / w);
+    std::array<Eigen::Vector2d, 17> hull;
+    const int m = detail::convex_hull(pts, n, hull);
+    const Eigen::Vector2d e = detail::outside_convex(hull, m, zmp + tip_);
+    const Eigen::Vector2d ec = detail::outside_convex(hull, m, zmp + tip_ + tip_v_ / w);
     zmp_ = zmp;
     zmp_excess_ = e;
     tip_v_ += dt * fext;
@@ -943,7 +957,12 @@ class KinematicHarness {
   double mass_ = 32.1;
   std::vector<std::string> names_;
   std::shared_ptr<const Heightfield> terrain_;
-  JointCommand cmd_;
+  struct FixedCommand {  // the last JointCommand, in fixed-size storage
+    Eigen::Matrix<double, 12, 1> q = Eigen::Matrix<double, 12, 1>::Zero(), qd = Eigen::Matrix<double, 12, 1>::Zero(),
+                                 kp = Eigen::Matrix<double, 12, 1>::Zero(), kd = Eigen::Matrix<double, 12, 1>::Zero(),
+                                 tau_ff = Eigen::Matrix<double, 12, 1>::Zero();
+  };
+  FixedCommand cmd_;
   std::array<double, 12> q_{}, qd_{}, tau_{};
   std::array<LegFrames, 2> legs_{};
   std::array<Pin, 2> pin_{};

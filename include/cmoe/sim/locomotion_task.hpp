@@ -540,6 +540,14 @@ class LocomotionTask {
   }
   void fill_map(const A& adapter, const ElevationMapConfig& m, const MapPose& p, Vector<float>& out) const {
     out.resize(m.size());
+    if constexpr (has_heightfield_terrain_v<A>) {
+      // the heightfield terrain_height reads (bilinearly): stepped along the map, a third of
+      // the per-point cost
+      if (const Heightfield* hf = adapter.terrain()) {
+        sample_elevation_map_bilinear(*hf, m, p, out);
+        return;
+      }
+    }
     sample_elevation_map_with([&](double x, double y) { return adapter.terrain_height(x, y); }, m, p, out);
   }
 

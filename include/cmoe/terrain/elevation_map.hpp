@@ -122,4 +122,46 @@ CMOE_REALTIME inline void sample_elevation_map(const Heightfield& h, const Eleva
   sample_elevation_map_with([&](double x, double y) { return height_at(h, x, y, c.readout); }, c, p, out);
 }
 
+/// Samples the map bilinearly from a heightfield (what a simulator's `terrain_height(x, y)`
+/// over it returns, whatever the config's read-out), stepping the points' grid coordinates
+/// along the map's rows and columns instead of computing each point's world position: equal to
+/// sample_elevation_map_with over height_bilinear up to rounding (a few 1e-16 m of the grid
+/// coordinates), at about a third of its cost. The task's fast path for adapters that expose
+/// their heightfield.
+CMOE_REALTIME inline void sample_elevation_map_bilinear(const Heightfield& h, const ElevationMapConfig& c,
+                                                        const MapPose& p, VectorRef<float> out) noexcept {
+  CMOE_ASSERT(out.size() == c.size(), "sample_elevation_map_bilinear: output size");
+  const double yaw = map_yaw(c, p);
+  const double cs = std::cos(yaw), sn = std::sin(yaw);
+  const double inv = 1.0 / h.horizontal_scale;
+  // grid coordinates of point (0, 0) and their steps per row (ix) and per column (iy)
+  double wx0 = 0, wy0 = 0;
+  map_point_world(c, p, cs, sn, 0, 0, wx0, wy0);
+  const double gx0 = h.grid_x(wx0), gy0 = h.grid_y(wy0);
+  const double gx_ix = cs * c.dx * inv, gy_ix = sn * c.dx * inv;
+  const double gx_iy = -sn * c.dy * inv, gy_iy = cs * c.dy * inv;
+  const double tx = static_cast<double>(h.nx() - 1), ty = static_cast<double>(h.ny() - 1);
+  const Index nx = h.nx(), px_max = h.nx() - 2, py_max = h.ny() - 2;
+  const float* H = h.heights.data();
+  const bool relative = c.frame == HeightFrame::RelativeToBase;
+  for (Index ix = 0; ix < c.rows; ++ix) {
+    const double fix = static_cast<double>(ix);
+    for (Index iy = 0; iy < c.cols; ++iy) {
+      const double fiy = static_cast<double>(iy);
+      const double gx = gx0 + fix * gx_ix + fiy * gx_iy, gy = gy0 + fix * gy_ix + fiy * gy_iy;
+      const double cx = gx >= 0.0 ? std::min(gx, tx) : 0.0;  // (NaN reads the first cell)
+      const double cy = gy >= 0.0 ? std::min(gy, ty) : 0.0;
+      const Index px = std::min(static_cast<Index>(cx), px_max), py = std::min(static_cast<Index>(cy), py_max);
+      const double fx = cx - static_cast<double>(px), fy = cy - static_cast<double>(py);
+      const float* c0 = H + py * nx + px;
+      const float* c1 = c0 + nx;
+      const double a = c0[0] * (1.0 - fx) + c0[1] * fx;
+      const double b = c1[0] * (1.0 - fx) + c1[1] * fx;
+      const double z = static_cast<double>(static_cast<float>(a * (1.0 - fy) + b * fy));
+      const double v = relative ? std::clamp(p.z - c.base_offset - z, -c.relative_clip, c.relative_clip) : z;
+      out(ix * c.cols + iy) = static_cast<float>(std::isfinite(v) ? v : 0.0);
+    }
+  }
+}
+
 }  // namespace cmoe
