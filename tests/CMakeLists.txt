@@ -22,6 +22,7 @@ add_executable(cmoe_tests
   core/rng.cpp
   core/status.cpp
   core/version.cpp
+  deploy/controller.cpp
   contrastive/sinkhorn.cpp
   contrastive/swav_loss.cpp
   nn/activation.cpp

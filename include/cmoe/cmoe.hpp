@@ -6,6 +6,7 @@
 
 #include "cmoe/contrastive.hpp"
 #include "cmoe/core.hpp"
+#include "cmoe/deploy.hpp"
 #include "cmoe/estimators.hpp"
 #include "cmoe/io.hpp"
 #include "cmoe/moe.hpp"

@@ -1,11 +1,14 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Zero heap allocations on the batch-1 inference path, counted at the malloc level.
+#include "cmoe/deploy/controller.hpp"
 #include "cmoe/nn.hpp"
 
 #include "../support/alloc_counter.hpp"
 
 #include <doctest/doctest.h>
 
+#include <cmath>
+#include <memory>
 #include <vector>
 
 using namespace cmoe;
@@ -95,4 +98,39 @@ TEST_CASE("the official CMoE batch-1 policy step allocates nothing") {
     CHECK(count == 0);
     CHECK(out.allFinite());
   }
+}
+
+TEST_CASE("the deploy controller's step allocates nothing: good ticks, faults, hold, damping, reset") {
+  if (!alloc_counting_available()) {
+    MESSAGE("allocation counting unavailable in this build (sanitizer); skipped");
+    return;
+  }
+  Rng rng(5);
+  auto model = std::make_shared<const ActorCritic<float>>(make_actor_critic<float>(official_config(), rng));
+  auto made = make_controller(paper_policy_spec(), model);
+  REQUIRE(made.ok());
+  PolicyController c = std::move(made).value();
+  const PolicySpec& spec = c.spec();
+  std::vector<double> q(12), qd(12, 0.1);
+  std::vector<float> heights(77, 0.02f);
+  for (std::size_t i = 0; i < 12; ++i) q[i] = spec.robot.joints[i].default_position;
+  Measurement m;
+  m.joint_positions = q.data();
+  m.joint_velocities = qd.data();
+  m.heights = heights.data();
+  m.command = Eigen::Vector3d(0.8, 0, 0);
+  long count = 0;
+  {
+    AllocationWindow w;
+    for (int i = 0; i < 5; ++i) (void)c.step(m);  // good ticks
+    q[2] = std::nan("");
+    for (int i = 0; i < 40; ++i) (void)c.step(m);  // a fault: hold, then damping
+    q[2] = 0.0;
+    c.reset();
+    (void)c.step(m);
+    count = w.count();
+  }
+  CHECK(count == 0);
+  CHECK(c.stats().good_ticks == 6);
+  CHECK(c.output().mode == ControllerMode::Running);
 }

@@ -3,7 +3,9 @@
 // its error paths (a malformed model file) still report through Status/Result.
 #include "cmoe/cmoe.hpp"
 
+#include <cmath>
 #include <cstdio>
+#include <memory>
 #include <string>
 
 #if defined(__cpp_exceptions) || defined(__EXCEPTIONS) || defined(__GXX_RTTI)
@@ -39,6 +41,31 @@ int main() {
   const std::string wrong = "{\"format\": \"cmoe.model\", \"version\": \"one\"}";
   auto w = cmoe::io::load_model_from_memory<cmoe::Mlp<float>>(wrong.data(), wrong.size(), "w");
   check(!w.ok() && w.error().code == cmoe::ErrorCode::Version, "version of the wrong type");
+  // the deploy controller: built, stepped, and its refusal of a bad config reported as a Result
+  {
+    cmoe::Rng r2(2);
+    cmoe::ActorCriticConfig ac = cmoe::official_config();
+    ac.actor_hidden = {16};
+    ac.critic_hidden = {16};
+    auto model = std::make_shared<const cmoe::ActorCritic<float>>(cmoe::make_actor_critic<float>(ac, r2));
+    auto made = cmoe::make_controller(cmoe::paper_policy_spec(), model);
+    check(made.ok(), "controller built");
+    if (made.ok()) {
+      cmoe::PolicyController c = std::move(made).value();
+      double q[12] = {}, qd[12] = {};
+      float h[77] = {};
+      cmoe::Measurement m;
+      m.joint_positions = q;
+      m.joint_velocities = qd;
+      m.heights = h;
+      check(c.step(m).mode == cmoe::ControllerMode::Running, "controller runs");
+      q[1] = std::nan("");
+      check(c.step(m).mode == cmoe::ControllerMode::Holding, "a NaN joint is held safe");
+    }
+    cmoe::ControllerConfig bad;
+    bad.hold_ticks = -1;
+    check(!cmoe::make_controller(cmoe::paper_policy_spec(), model, bad).ok(), "a bad controller config refused");
+  }
   if (failures == 0) std::printf("no-exceptions build: ok\n");
   return failures == 0 ? 0 : 1;
 }

@@ -9,8 +9,11 @@
 #define DOCTEST_CONFIG_IMPLEMENT_WITH_MAIN
 #include <doctest/doctest.h>
 
+#include "cmoe/deploy/controller.hpp"
 #include "cmoe/nn.hpp"
 #include "cmoe/policy/actor_critic.hpp"
+
+#include <memory>
 
 using namespace cmoe;
 
@@ -63,4 +66,27 @@ TEST_CASE("the official CMoE batch-1 policy step does not touch Eigen's heap") {
     for (int i = 0; i < 3; ++i) out = act(m, ws, obs);
   }
   CHECK(out.allFinite());
+}
+
+TEST_CASE("the deploy controller's step does not touch Eigen's heap") {
+  Rng rng(6);
+  auto model = std::make_shared<const ActorCritic<float>>(make_actor_critic<float>(official_config(), rng));
+  auto made = make_controller(paper_policy_spec(), model);
+  REQUIRE(made.ok());
+  PolicyController c = std::move(made).value();
+  double q[12] = {}, qd[12] = {};
+  float heights[77] = {};
+  Measurement m;
+  m.joint_positions = q;
+  m.joint_velocities = qd;
+  m.heights = heights;
+  {
+    NoMalloc guard;
+    for (int i = 0; i < 3; ++i) (void)c.step(m);
+    m.heights = nullptr;
+    for (int i = 0; i < 30; ++i) (void)c.step(m);
+    c.reset();
+  }
+  CHECK(c.output().mode == ControllerMode::Damping);
+  CHECK(c.stats().good_ticks == 3);
 }
