@@ -40,6 +40,7 @@ add_executable(cmoe_tests
   moe/mixture.cpp
   policy/actor_critic.cpp
   policy/observation.cpp
+  io/deploy_formats.cpp
   io/model_file.cpp
   io/policy_formats.cpp
   io/reward_formats.cpp

@@ -6,4 +6,5 @@
 /// real-time controller that turns raw measurements into PD targets.
 
 #include "cmoe/deploy/controller.hpp"
+#include "cmoe/deploy/policy_package.hpp"
 #include "cmoe/deploy/policy_spec.hpp"
