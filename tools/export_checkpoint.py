@@ -5,6 +5,13 @@
 
     /usr/bin/python3 tools/export_checkpoint.py model_5000.pt policy.cmoe
     /usr/bin/python3 tools/export_checkpoint.py model_5000.pt policy.json --variant vanilla_moe
+    /usr/bin/python3 tools/export_checkpoint.py model_5000.pt g1.cmoe --policy
+
+With --policy the file is a deployable policy (kind "cmoe_policy"): the network, the PolicySpec
+of the authors' G1 setup (tools/python/cmoe_spec.py: joints, limits, defaults, gains, action
+scale, timing, observation, height grid) and a test vector, an observation and the action this
+exporter's PyTorch twin computes for it, which the C++ loader reproduces before it accepts the
+file.
 
 The variant (cmoe, vanilla_moe, base) and every size are read from the state_dict's shapes; the
 height grid (rows x cols, x outer) cannot be, and defaults to the authors' 11 x 7 (--height-grid).
@@ -23,6 +30,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "pyt
 import torch  # noqa: E402
 
 import cmoe_file  # noqa: E402
+import cmoe_spec  # noqa: E402
 import cmoe_twin  # noqa: E402
 
 
@@ -154,7 +162,7 @@ def load_state_dict(path):
     raise ExportError("%s holds neither a model_state_dict nor a state_dict" % path)
 
 
-def export(checkpoint, out, variant="auto", height_grid=None):
+def export(checkpoint, out, variant="auto", height_grid=None, policy=False):
     sd, iteration = load_state_dict(checkpoint)
     if variant == "auto":
         variant = detect_variant(sd)
@@ -168,7 +176,13 @@ def export(checkpoint, out, variant="auto", height_grid=None):
     metadata = {"source": os.path.basename(checkpoint), "exported_by": "tools/export_checkpoint.py"}
     if iteration is not None:
         metadata["iteration"] = int(iteration)
-    cmoe_file.write_model(out, "cmoe_actor_critic", config, model.state_dict(), metadata)
+    if policy:
+        n_obs = config["layout"]["actor"][-1]["offset"] + config["layout"]["actor"][-1]["size"]
+        doc = {"actor_critic": config, "spec": cmoe_spec.g1_spec(config["observation"]),
+               "test_vector": cmoe_spec.test_vector(model, n_obs)}
+        cmoe_file.write_model(out, "cmoe_policy", doc, model.state_dict(), metadata)
+    else:
+        cmoe_file.write_model(out, "cmoe_actor_critic", config, model.state_dict(), metadata)
     # read it back: every tensor must be what the checkpoint held
     _, _, _, back = cmoe_file.read_model(out)
     for k, v in model.state_dict().items():
@@ -183,6 +197,8 @@ def main(argv=None):
     p.add_argument("output")
     p.add_argument("--variant", default="auto", choices=["auto", "cmoe", "vanilla_moe", "base"])
     p.add_argument("--height-grid", default=None, help="ROWSxCOLS of the height scan (x outer), e.g. 11x7")
+    p.add_argument("--policy", action="store_true",
+                   help="write a deployable policy file: network, the G1 PolicySpec and a test vector")
     a = p.parse_args(argv)
     grid = None
     if a.height_grid:
@@ -191,7 +207,7 @@ def main(argv=None):
             p.error("--height-grid takes ROWSxCOLS, e.g. 11x7")
         grid = (int(m.group(1)), int(m.group(2)))
     try:
-        c = export(a.checkpoint, a.output, a.variant, grid)
+        c = export(a.checkpoint, a.output, a.variant, grid, a.policy)
     except ExportError as e:
         print("refused: %s" % e, file=sys.stderr)
         return 1

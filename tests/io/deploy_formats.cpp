@@ -159,3 +159,43 @@ TEST_CASE("policy files with a bad spec or test vector are refused with the path
   mismatch.spec.observation.dof_vel_scale = 0.1;
   CHECK_FALSE(io::save_policy(mismatch, policy_file_path("never.json")).ok());
 }
+
+TEST_CASE("a policy exported from a PyTorch checkpoint loads: the twin's test vector reproduces, the spec is the G1's") {
+  // tests/golden/exported_small_policy.json: tools/export_checkpoint.py --policy on a small
+  // 12-action CMoE checkpoint (tools/golden/make_network_golden.py); its test vector's action
+  // is the PyTorch twin's
+  const std::string path = std::string(CMOE_GOLDEN_DIR) + "/exported_small_policy.json";
+  auto r = io::load_policy(path);
+  INFO((r.ok() ? std::string("loaded") : r.error().message()));
+  REQUIRE(r.ok());
+  const PolicyPackage& p = r.value();
+  CHECK(p.test.observation.size() == p.network.layout().actor_size);
+  CHECK(p.test.action.cwiseAbs().maxCoeff() > 0.01f);  // a real action, not zeros
+  const RobotDescription g1 = g1_description();
+  REQUIRE(p.spec.robot.n_joints() == 12);
+  for (std::size_t i = 0; i < 12; ++i) {
+    const JointSpec &a = p.spec.robot.joints[i], &b = g1.joints[i];
+    INFO(b.name);
+    CHECK(a.name == b.name);
+    CHECK(a.lower == b.lower);
+    CHECK(a.upper == b.upper);
+    CHECK(a.velocity_limit == b.velocity_limit);
+    CHECK(a.effort_limit == b.effort_limit);
+    CHECK(a.default_position == b.default_position);
+    CHECK(a.kp == b.kp);
+    CHECK(a.kd == b.kd);
+  }
+  CHECK(p.spec.robot.action_scale == g1.action_scale);
+  CHECK(p.spec.robot.policy_dt() == g1.policy_dt());
+  const ElevationMapConfig m;
+  CHECK(p.spec.map.x_min == m.x_min);
+  CHECK(p.spec.map.dx == m.dx);
+  CHECK(p.spec.map.readout == m.readout);
+  CHECK(p.spec.observation_clip == 100.0);
+  // one changed test value and the same file is refused
+  std::ifstream in(path);
+  Json doc = Json::parse(in);
+  doc["config"]["test_vector"]["action"][0] = doc["config"]["test_vector"]["action"][0].get<double>() + 1e-3;
+  auto bad = load_doc(doc);
+  CHECK_FALSE(bad.ok());
+}

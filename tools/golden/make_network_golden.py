@@ -4,7 +4,8 @@
 
     /usr/bin/python3 tools/golden/make_network_golden.py [output-directory]
 
-writes network.json and exported_small_cmoe.json (default: tests/golden/).
+writes network.json, exported_small_cmoe.json and exported_small_policy.json (default:
+tests/golden/).
 
 network.json
   small.<variant>:    a reduced network of each variant (cmoe, vanilla_moe, base) with hashed
@@ -15,7 +16,9 @@ network.json
   official.<variant>: the authors' sizes with hashed weights: inputs and forward outputs.
   exported:           inputs and twin outputs for exported_small_cmoe.json, a cmoe file written
                       by tools/export_checkpoint.py from a torch.save'd checkpoint of a small CMoE
-                      with PyTorch's default initialisation.
+                      with PyTorch's default initialisation; exported_small_policy.json is
+                      the same checkpoint as a policy file (--policy: the G1 spec and a test
+                      vector of the twin's action).
 """
 import copy
 import json
@@ -146,16 +149,31 @@ def exported_case(out_dir):
         return forward_case(model, obs, critic)
 
 
+def policy_case(out_dir):
+    """A small 12-action CMoE (the G1's joints) exported as a policy file: the G1 spec and the
+    twin's action on a test observation, which the C++ loader must reproduce."""
+    c = small_config("cmoe")
+    c["observation"].update({"n_actions": 12, "history": 2})
+    c["state_estimator"].update({"n_input": 90, "n_target": 45})
+    torch.manual_seed(7)
+    model = cmoe_twin.ActorCritic(c)
+    with tempfile.TemporaryDirectory() as d:
+        ckpt = os.path.join(d, "model_7.pt")
+        torch.save({"model_state_dict": model.state_dict(), "iter": 7}, ckpt)
+        export_checkpoint.export(ckpt, os.path.join(out_dir, "exported_small_policy.json"), height_grid=(3, 2), policy=True)
+
+
 def main():
     out_dir = sys.argv[1] if len(sys.argv) > 1 else os.path.join(HERE, "..", "..", "tests", "golden")
     g = {"generator": "tools/golden/make_network_golden.py", "torch_version": torch.__version__,
          "small": {v: small_case(v) for v in ("cmoe", "vanilla_moe", "base")},
          "official": {v: official_case(v) for v in ("cmoe", "vanilla_moe", "base")},
          "exported": exported_case(out_dir)}
+    policy_case(out_dir)  # (after every draw the fixtures above make)
     with open(os.path.join(out_dir, "network.json"), "w") as f:
         json.dump(g, f, indent=None, separators=(",", ":"))
         f.write("\n")
-    print("wrote network.json and exported_small_cmoe.json")
+    print("wrote network.json, exported_small_cmoe.json and exported_small_policy.json")
 
 
 if __name__ == "__main__":

@@ -157,7 +157,7 @@ class Fixtures(unittest.TestCase):
         self.regenerate("make_nn_golden.py", ["nn.json"])
 
     def test_network_fixtures(self):
-        self.regenerate("make_network_golden.py", ["network.json", "exported_small_cmoe.json"])
+        self.regenerate("make_network_golden.py", ["network.json", "exported_small_cmoe.json", "exported_small_policy.json"])
 
     def test_contrastive_fixture(self):
         self.regenerate("make_contrastive_golden.py", ["contrastive.json"])
