@@ -23,6 +23,7 @@ add_executable(cmoe_tests
   core/status.cpp
   core/version.cpp
   deploy/controller.cpp
+  deploy/embedded_view.cpp
   contrastive/sinkhorn.cpp
   contrastive/swav_loss.cpp
   nn/activation.cpp
@@ -157,6 +158,26 @@ add_executable(cmoe_tests_no_exceptions realtime/no_exceptions.cpp)
 target_link_libraries(cmoe_tests_no_exceptions PRIVATE cmoe::cmoe cmoe_dev_options)
 target_compile_options(cmoe_tests_no_exceptions PRIVATE -fno-exceptions -fno-rtti)
 add_test(NAME no_exceptions COMMAND cmoe_tests_no_exceptions)
+
+# ---- an embedded policy: cmoe_embed's header of a golden policy file, built without exceptions ----
+if(TARGET cmoe_embed)
+  set(CMOE_EMBEDDED_HEADER ${CMAKE_CURRENT_BINARY_DIR}/embedded/small_policy.hpp)
+  file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/embedded)
+  add_custom_command(OUTPUT ${CMOE_EMBEDDED_HEADER}
+    COMMAND cmoe_embed ${CMAKE_CURRENT_SOURCE_DIR}/golden/exported_small_policy.json -o ${CMOE_EMBEDDED_HEADER}
+            --namespace small_policy
+    DEPENDS cmoe_embed ${CMAKE_CURRENT_SOURCE_DIR}/golden/exported_small_policy.json
+    COMMENT "cmoe_embed: the golden policy as a header")
+  add_executable(cmoe_tests_embedded deploy/embedded_header.cpp support/alloc_counter.cpp ${CMOE_EMBEDDED_HEADER})
+  target_include_directories(cmoe_tests_embedded PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/embedded)
+  target_link_libraries(cmoe_tests_embedded PRIVATE cmoe::cmoe cmoe_dev_options)
+  target_compile_options(cmoe_tests_embedded PRIVATE -fno-exceptions -fno-rtti)
+  target_compile_definitions(cmoe_tests_embedded PRIVATE CMOE_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden")
+  add_test(NAME embedded_policy COMMAND cmoe_tests_embedded)
+  # the tool refuses what it cannot embed
+  add_test(NAME tool_cmoe_embed_bad_model COMMAND cmoe_embed ${CMOE_TEST_TMP_DIR}/no_such_model.json -o ${CMOE_TEST_TMP_DIR}/x.hpp)
+  set_tests_properties(tool_cmoe_embed_bad_model PROPERTIES WILL_FAIL TRUE)
+endif()
 
 # ---- the Python tools (exporter, twin, file codec, fixture reproducibility) ----
 find_program(CMOE_SYSTEM_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)

@@ -6,5 +6,7 @@
 /// real-time controller that turns raw measurements into PD targets.
 
 #include "cmoe/deploy/controller.hpp"
+#include "cmoe/deploy/embedded_policy.hpp"
+#include "cmoe/deploy/embedded_view.hpp"
 #include "cmoe/deploy/policy_package.hpp"
 #include "cmoe/deploy/policy_spec.hpp"
