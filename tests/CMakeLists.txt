@@ -24,6 +24,7 @@ add_executable(cmoe_tests
   core/version.cpp
   deploy/controller.cpp
   deploy/embedded_view.cpp
+  deploy/handoff.cpp
   contrastive/sinkhorn.cpp
   contrastive/swav_loss.cpp
   nn/activation.cpp

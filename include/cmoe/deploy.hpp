@@ -8,5 +8,6 @@
 #include "cmoe/deploy/controller.hpp"
 #include "cmoe/deploy/embedded_policy.hpp"
 #include "cmoe/deploy/embedded_view.hpp"
+#include "cmoe/deploy/handoff.hpp"
 #include "cmoe/deploy/policy_package.hpp"
 #include "cmoe/deploy/policy_spec.hpp"

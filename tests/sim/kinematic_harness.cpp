@@ -375,3 +375,45 @@ TEST_CASE("harness parameters by name: set, scaled, unknown names and bad values
   REQUIRE(set_harness_parameter(c, "joint_inertia_scale", 0.0).ok());
   CHECK(validate(c).message().find("joint_inertia") != std::string::npos);
 }
+
+TEST_CASE("standing at the default pose for 10 s: the feet stay on the ground, the pelvis at its height") {
+  // the sway of a PD-held stance passes the load between the feet many times; each hand-over
+  // once wrote the legs' disagreement into where the feet rest, and the feet climbed into the
+  // air (10 cm in 2 s)
+  Rng rng(3);
+  for (bool rough : {false, true}) {
+    INFO((rough ? "rough ground" : "flat ground"));
+    KinematicHarness h;
+    if (rough) REQUIRE(h.set_terrain(std::make_shared<Heightfield>(make_runway(TerrainType::Flat, 0.3, rng).field)).ok());
+    ResetSpec rs;
+    rs.x = 1.0;
+    rs.y = 1.5;
+    h.reset(rs);
+    JointCommand c = JointCommand::zeros(12);
+    for (Index i = 0; i < 12; ++i) {
+      const JointSpec& j = h.config().robot.joints[static_cast<std::size_t>(i)];
+      c.q(i) = j.default_position;
+      c.kp(i) = j.kp;
+      c.kd(i) = j.kd;
+    }
+    double worst_pin = 0, lowest = 1e9, highest = -1e9;
+    const double sole = h.config().leg.sole_depth();
+    for (int s = 0; s < 2000; ++s) {
+      h.set_joint_command(c);
+      h.step();
+      for (int k = 0; k < 2; ++k) {
+        Eigen::Vector3d p;
+        Eigen::Matrix3d R;
+        if (h.foot_pin(k, p, R)) worst_pin = std::max(worst_pin, p.z() - sole - h.terrain_height(p.x(), p.y()));
+      }
+      const Eigen::Vector3d b = h.base_pose().position;
+      const double above = b.z() - h.terrain_height(b.x(), b.y());
+      lowest = std::min(lowest, above);
+      highest = std::max(highest, above);
+    }
+    CHECK(worst_pin < 0.015);  // within contact_epsilon (and the roughness under the sole)
+    CHECK(lowest > 0.74);
+    CHECK(highest < 0.83);
+    CHECK(h.illegal_contacts() == 0);
+  }
+}

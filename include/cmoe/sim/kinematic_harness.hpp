@@ -907,10 +907,10 @@ class KinematicHarness {
       foot_p_[k] = base_p_ + base_R_ * L.foot;
       foot_R_[k] = base_R_ * L.foot_rotation;
       for (std::size_t s = 0; s < 4; ++s) sole_[k][s] = base_p_ + base_R_ * L.sole[s];
-      if (pin_[k].active) {
-        pin_[k].p = foot_p_[k];
-        pin_[k].R = foot_R_[k];
-      }
+      // a pinned foot follows its leg sideways (not counted as slip: the hand-over moved the
+      // base); it does not rise or sink with it, nor turn: the disagreement of the two legs
+      // stays a lift (released by lift_height), it is not written into where the foot rests
+      if (pin_[k].active) pin_[k].p.head<2>() = foot_p_[k].head<2>();
     }
   }
 
