@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // cmoe_benchmark: the paper's runway benchmark on the kinematic harness for a model file or a
 // built-in controller (zero: the default pose held; scripted: the scripted flat-ground gait at
-// the physics rate; aware: the scripted gait with its terrain-aware footholds and swing);
+// the physics rate; aware: the scripted gait with its terrain-aware footholds and swing); MODEL
+// is an actor-critic file or a policy file (its spec and test vector are checked);
 // prints the paper-style table and writes it as JSON.
 //
 //   cmoe_benchmark (MODEL | --controller zero|scripted|aware) [--robots N] [--difficulty D] [--terrains a,b,..]
@@ -127,7 +128,7 @@ int main(int argc, char** argv) {
   std::function<cmoe::BatchController(cmoe::Index)> make;
   std::string who;
   if (!model_path.empty()) {
-    auto loaded = cmoe::io::load_model<cmoe::ActorCritic<float>>(model_path);
+    auto loaded = cmoe::io::load_network(model_path);
     if (!loaded) {
       std::fprintf(stderr, "%s\n", loaded.error().message().c_str());
       return 1;

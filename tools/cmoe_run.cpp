@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Runs a cmoe actor-critic file on actor observations and prints, per observation, the action
+// Runs a cmoe actor-critic file (or a policy file) on actor observations and prints, per observation, the action
 // mean and the gate weights: the quickest way to check an exported policy against PyTorch.
 //
 //     cmoe_run MODEL [OBSERVATIONS|-] [--json] [--ablate I] [--renormalize]
@@ -97,7 +97,7 @@ int main(int argc, char** argv) {
   }
   if (pos.empty() || pos.size() > 2) return usage();
 
-  auto loaded = cmoe::io::load_model<cmoe::ActorCritic<float>>(pos[0]);
+  auto loaded = cmoe::io::load_network(pos[0]);
   if (!loaded) {
     std::fprintf(stderr, "%s\n", loaded.error().message().c_str());
     return 1;

@@ -199,3 +199,28 @@ TEST_CASE("a policy exported from a PyTorch checkpoint loads: the twin's test ve
   auto bad = load_doc(doc);
   CHECK_FALSE(bad.ok());
 }
+
+TEST_CASE("the tools read the network of an actor-critic file and of a policy file alike") {
+  const PolicyPackage p = small_package(6);
+  const std::string pf = policy_file_path("network_policy.cmoe"), af = policy_file_path("network_ac.cmoe");
+  REQUIRE(io::save_policy(p, pf).ok());
+  REQUIRE(io::save_model(p.network, af).ok());
+  for (const std::string& f : {pf, af}) {
+    INFO(f);
+    auto n = io::load_network(f);
+    REQUIRE(n.ok());
+    const auto a = tensors(p.network);
+    const auto b = tensors(static_cast<const ActorCritic<float>&>(n.value()));
+    REQUIRE(a.size() == b.size());
+    bool same = true;
+    for (std::size_t i = 0; i < a.size(); ++i) same = same && a[i].flat() == b[i].flat();
+    CHECK(same);
+  }
+  PolicyPackage bad = small_package(7);
+  bad.test.action(0) += 0.5f;
+  REQUIRE(io::save_policy(bad, pf).ok());
+  auto r = io::load_network(pf);
+  REQUIRE_FALSE(r.ok());
+  CHECK(r.error().code == ErrorCode::TestVectorMismatch);
+  CHECK_FALSE(io::load_network(policy_file_path("no_such_file.cmoe")).ok());
+}

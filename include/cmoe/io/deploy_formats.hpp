@@ -318,6 +318,17 @@ inline Result<PolicyPackage> load_policy_from_memory(const void* data, std::size
   return detail::checked_policy(load_model_from_memory<PolicyPackage>(data, size, name, opt), name);
 }
 
+/// The network of an actor-critic file ("cmoe_actor_critic") or of a policy file
+/// ("cmoe_policy", whose spec and test vector are checked first): what a tool that only runs
+/// the network (cmoe_run, cmoe_benchmark) reads.
+inline Result<ActorCritic<float>> load_network(const std::string& path, const LoadOptions& opt = {}) {
+  auto ac = load_model<ActorCritic<float>>(path, opt);
+  if (ac.ok() || !(ac.error().code == ErrorCode::Format && ac.error().path == "/kind")) return ac;
+  auto p = load_policy(path, opt);
+  if (!p) return p.error();
+  return std::move(p).value().network;
+}
+
 /// Writes a policy file (refused when the parts do not fit: validate(PolicyPackage)).
 inline Status save_policy(const PolicyPackage& p, const std::string& path, Encoding encoding = Encoding::Auto,
                           const Json& metadata = Json::object()) {
