@@ -10,6 +10,7 @@
 // with --json ({"action": [...], "gate": [...]}). --ablate I removes expert I (the paper's
 // ablation), --renormalize rescales the remaining weights. Exit status 0, 1 on a bad model or
 // observation (the message names the line), 2 on usage errors.
+#include <cmoe/io/deploy_formats.hpp>
 #include <cmoe/io/policy_formats.hpp>
 #include <cmoe/policy/actor_critic.hpp>
 
