@@ -68,6 +68,7 @@ TEST_CASE("the controller builds the task's observation and its targets from the
   PolicyController ctl = std::move(made).value();
   Vector<float> task_obs(task.layout().actor_size);
   Vector<double> q(12), qd(12);
+  const RobotDescription g1 = g1_description();
   int compared = 0;
   for (int s = 0; s < 30; ++s) {
     task.actor_observation(task_obs);
@@ -89,7 +90,7 @@ TEST_CASE("the controller builds the task's observation and its targets from the
     const Vector<double> a = ctl.action().cast<double>();
     const StepOutcome o = task.step(sim, a, rng);
     for (Index i = 0; i < 12; ++i) {
-      const JointSpec& j = g1_description().joints[static_cast<std::size_t>(i)];
+      const JointSpec& j = g1.joints[static_cast<std::size_t>(i)];
       const double expect = std::clamp(j.default_position + 0.25 * task.state().action(i), j.lower, j.upper);
       CHECK(out.q(i) == doctest::Approx(expect).epsilon(1e-12));
       CHECK(out.kp(i) == j.kp);
