@@ -103,24 +103,7 @@ inline EmbeddedScratchLayout embedded_layout(const EmbeddedNetwork& n) noexcept 
 inline Index embedded_scratch_size(const EmbeddedNetwork& n) noexcept { return detail::embedded_layout(n).size; }
 
 namespace detail {
-// runs `m` on x (m.n_in()) with the two ping-pong buffers; returns the buffer holding the output
-inline const float* embedded_mlp(const EmbeddedMlp& m, const float* x, float* a, float* b) noexcept {
-  const float* in = x;
-  float* out = a;
-  for (Index k = 0; k < m.n_layers; ++k) {
-    const EmbeddedLinear& L = m.layers[k];
-    Eigen::Map<const Matrix<float>> W(L.W, L.n_out, L.n_in);
-    Eigen::Map<const Vector<float>> bias(L.b, L.n_out);
-    Eigen::Map<const Vector<float>> xin(in, L.n_in);
-    Eigen::Map<Vector<float>> y(out, L.n_out);
-    y.noalias() = W * xin;
-    y += bias;
-    activate(k + 1 == m.n_layers ? m.output : m.hidden, y);
-    in = out;
-    out = out == a ? b : a;
-  }
-  return in;
-}
+// y = W x + b
 inline void embedded_linear(const EmbeddedLinear& L, const float* x, float* y_out) noexcept {
   Eigen::Map<const Matrix<float>> W(L.W, L.n_out, L.n_in);
   Eigen::Map<const Vector<float>> bias(L.b, L.n_out);
@@ -128,6 +111,19 @@ inline void embedded_linear(const EmbeddedLinear& L, const float* x, float* y_ou
   Eigen::Map<Vector<float>> y(y_out, L.n_out);
   y.noalias() = W * x_;
   y += bias;
+}
+// runs `m` on x (m.n_in()) with the two ping-pong buffers; returns the buffer holding the output
+inline const float* embedded_mlp(const EmbeddedMlp& m, const float* x, float* a, float* b) noexcept {
+  const float* in = x;
+  float* out = a;
+  for (Index k = 0; k < m.n_layers; ++k) {
+    const EmbeddedLinear& L = m.layers[k];
+    embedded_linear(L, in, out);
+    activate(k + 1 == m.n_layers ? m.output : m.hidden, Eigen::Map<Vector<float>>(out, L.n_out));
+    in = out;
+    out = out == a ? b : a;
+  }
+  return in;
 }
 }  // namespace detail
 
