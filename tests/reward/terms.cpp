@@ -7,6 +7,7 @@
 #include <cmath>
 #include <string>
 #include <utility>
+#include <vector>
 
 using namespace cmoe;
 
@@ -102,6 +103,18 @@ TEST_CASE("joint terms: hip error, acceleration, velocity, torque, action rate, 
   s.q(8) -= 0.2;  // right hip yaw
   s.q(0) += 0.5;  // hip pitch: not a hip roll/yaw joint
   CHECK(term(RewardTerm::HipDofError, s) == doctest::Approx(0.01 + 0.04));
+  // the joint sets found once give the same term as reading the names
+  const RewardJointSets js = reward_joint_sets(g1());
+  CHECK(js.hip_roll_yaw == std::vector<Index>{1, 2, 7, 8});
+  CHECK(reward_term(RewardTerm::HipDofError, s, g1(), RewardParams{}, &js) == doctest::Approx(0.01 + 0.04));
+  RobotDescription renamed = g1();
+  renamed.joints[0].name = "l_hip_yaw";  // now a yaw joint by name; joint 1 no longer one
+  renamed.joints[1].name = "l_hip_rol";
+  const RewardJointSets jr = reward_joint_sets(renamed);
+  CHECK(jr.hip_roll_yaw == std::vector<Index>{0, 2, 7, 8});
+  CHECK(reward_term(RewardTerm::HipDofError, s, renamed, RewardParams{}, &jr) ==
+        doctest::Approx(reward_term(RewardTerm::HipDofError, s, renamed, RewardParams{})));
+  CHECK(reward_term(RewardTerm::HipDofError, s, renamed, RewardParams{}) == doctest::Approx(0.25 + 0.04));
   s.qd(3) = 1.0;
   s.last_qd(3) = 0.9;  // (0.9 - 1.0) / 0.02 = -5
   CHECK(term(RewardTerm::DofAcc, s) == doctest::Approx(25.0));

@@ -88,6 +88,27 @@ TEST_CASE("leg forward kinematics: joint senses as documented") {
   CHECK((f0.joint_axis[2] - Eigen::Vector3d::UnitZ()).norm() < 1e-12);
 }
 
+TEST_CASE("rotation_log gives AngleAxisd's rotation vector, small angles and near pi included") {
+  Rng rng(11);
+  int n = 0;
+  for (double angle : {0.0, 1e-12, 1e-6, 1e-3, 0.05, 0.0998, 0.1002, 0.5, 1.5, 3.0, 3.1, 3.14159}) {
+    for (int k = 0; k < 20; ++k) {
+      Eigen::Vector3d axis(rng.normal(), rng.normal(), rng.normal());
+      axis.normalize();
+      const Eigen::Matrix3d R = Eigen::AngleAxisd(angle, axis).toRotationMatrix();
+      const Eigen::Vector3d got = detail::rotation_log(R);
+      const Eigen::AngleAxisd ref(R);
+      const Eigen::Vector3d want = ref.axis() * ref.angle();
+      // (at pi, v and -v are the same rotation)
+      const double err = std::min((got - want).norm(), angle > 3.1 ? (got + want).norm() : 1e9);
+      CHECK_MESSAGE(err <= 1e-12 * std::max(1.0, angle) + 1e-15, "angle ", angle, " error ", err);
+      CHECK(std::abs(got.norm() - angle) <= 1e-9);
+      ++n;
+    }
+  }
+  CHECK(n == 240);
+}
+
 TEST_CASE("leg inverse kinematics returns to the forward kinematics' foot pose") {
   LegGeometry g;
   Rng rng(5);

@@ -8,6 +8,7 @@
 /// - `CMOE_ENABLE_ASSERTS` (1/0): keep `CMOE_ASSERT` in release builds (default: on iff !NDEBUG).
 /// - `CMOE_NO_EXCEPTIONS`: forced automatically when the compiler has exceptions disabled.
 
+#include <cstddef>  // size_t
 #include <cstdio>   // fprintf
 #include <cstdlib>  // abort
 
@@ -67,3 +68,19 @@ namespace cmoe::detail {
     (void)sizeof(cond);        \
   } while (false)
 #endif
+
+namespace cmoe {
+namespace detail {
+/// Asks the cache to start loading the `bytes` bytes at `p`: a hint, no effect where the compiler
+/// has no prefetch builtin. The vectorised environment gives it the next environment's state.
+inline void prefetch_bytes(const void* p, std::size_t bytes) noexcept {
+#if defined(__GNUC__) || defined(__clang__)
+  const char* c = static_cast<const char*>(p);
+  for (std::size_t o = 0; o < bytes; o += 64) __builtin_prefetch(c + o);
+#else
+  (void)p;
+  (void)bytes;
+#endif
+}
+}  // namespace detail
+}  // namespace cmoe

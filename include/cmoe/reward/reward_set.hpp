@@ -78,14 +78,16 @@ struct RewardBreakdown {
   double term(RewardTerm t) const noexcept { return terms[static_cast<std::size_t>(t)]; }
 };
 
-inline RewardBreakdown compute_reward(const RewardSet& s, const RobotState& st, const RobotDescription& r) {
+/// `joints`, when given, must come from reward_joint_sets(r) (terms.hpp).
+inline RewardBreakdown compute_reward(const RewardSet& s, const RobotState& st, const RobotDescription& r,
+                                      const RewardJointSets* joints = nullptr) {
   RewardBreakdown b;
   for (int i = 0; i < kRewardTermCount; ++i) {
     const auto t = static_cast<RewardTerm>(i);
     const double w = s.weight(t);
     if (w == 0.0) continue;
     if (t == RewardTerm::FeetEdge && !feet_edge_enabled(s, st)) continue;
-    const double v = w * s.params.dt * reward_term(t, st, r, s.params);
+    const double v = w * s.params.dt * reward_term(t, st, r, s.params, joints);
     b.terms[static_cast<std::size_t>(i)] = v;
     b.total += v;
   }

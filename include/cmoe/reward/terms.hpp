@@ -120,9 +120,23 @@ inline double measured_base_height(const RobotState& s, const RobotDescription& 
   return s.base_position.z() - (feet_z - r.foot_height);
 }
 
-/// The unweighted value of one term.
+/// The joints that terms select by name (the hip term: hip roll and yaw), found once per robot
+/// description so that a step does not read the names again.
+struct RewardJointSets {
+  std::vector<Index> hip_roll_yaw;
+};
+
+inline RewardJointSets reward_joint_sets(const RobotDescription& r) {
+  RewardJointSets j;
+  for (Index i = 0; i < r.n_joints(); ++i)
+    if (detail::is_hip_roll_or_yaw(r.joints[static_cast<std::size_t>(i)].name)) j.hip_roll_yaw.push_back(i);
+  return j;
+}
+
+/// The unweighted value of one term. `joints`, when given, must come from reward_joint_sets(r);
+/// without it the names are read.
 inline double reward_term(RewardTerm t, const RobotState& s, const RobotDescription& r,
-                          const RewardParams& p) {
+                          const RewardParams& p, const RewardJointSets* joints = nullptr) {
   const Index n = r.n_joints();
   switch (t) {
     case RewardTerm::TrackingLinVel: {
@@ -165,6 +179,13 @@ inline double reward_term(RewardTerm t, const RobotState& s, const RobotDescript
     }
     case RewardTerm::HipDofError: {
       double sum = 0;
+      if (joints) {
+        for (Index i : joints->hip_roll_yaw) {
+          const double e = s.q(i) - r.joints[static_cast<std::size_t>(i)].default_position;
+          sum += e * e;
+        }
+        return sum;
+      }
       for (Index i = 0; i < n; ++i)
         if (detail::is_hip_roll_or_yaw(r.joints[static_cast<std::size_t>(i)].name)) {
           const double e = s.q(i) - r.joints[static_cast<std::size_t>(i)].default_position;

@@ -433,8 +433,7 @@ class KinematicHarness {
     place_base();
     // base velocities by finite differences of the pose
     const Eigen::Vector3d v = (base_p_ - prev_base_p_) / dt;
-    const Eigen::AngleAxisd dR(prev_base_R_.transpose() * base_R_);
-    base_w_ = dR.axis() * (dR.angle() / dt);
+    base_w_ = detail::rotation_log(prev_base_R_.transpose() * base_R_) / dt;
     if (!base_w_.allFinite()) base_w_.setZero();
     if (!fresh_) acc_ += c_.acceleration_filter * ((v - base_v_) / dt - acc_);  // base_v_: the last step's
     // the ZMP reads the acceleration the joints give the CoM over the stance foot, J qd
@@ -678,11 +677,13 @@ class KinematicHarness {
       if (!pin.active) continue;
       pin.age += dt;
       pin.w.setZero();
-      const Eigen::AngleAxisd d(pin.rest * pin.R.transpose());
-      if (d.angle() < 1e-9) continue;
-      const double step = std::min(d.angle(), d.angle() * dt / c_.settle_time);
-      pin.R = Eigen::AngleAxisd(step, d.axis()).toRotationMatrix() * pin.R;
-      pin.w = d.axis() * (step / dt);
+      const Eigen::Vector3d d = detail::rotation_log(pin.rest * pin.R.transpose());
+      const double angle = d.norm();
+      if (angle < 1e-9) continue;
+      const double step = std::min(angle, angle * dt / c_.settle_time);
+      const Eigen::Vector3d axis = d / angle;
+      pin.R = Eigen::AngleAxisd(step, axis).toRotationMatrix() * pin.R;
+      pin.w = axis * (step / dt);
       update_support(pin);
     }
   }

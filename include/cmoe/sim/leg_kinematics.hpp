@@ -87,6 +87,22 @@ inline Eigen::Matrix3d rot_z(double a) noexcept {
   R << c, -s, 0, s, c, 0, 0, 0, 1;
   return R;
 }
+/// The rotation vector (axis times angle, the angle in [0, pi]) of rotation matrix R, as
+/// Eigen::AngleAxisd gives it. Small angles (sin < 0.1, the harness's per-step turns) sum the
+/// series of asin(s) / s to s^8 (relative error below 1e-11) instead of calling atan2; angles
+/// near pi, where the skew part no longer fixes the axis, go through AngleAxisd.
+inline Eigen::Vector3d rotation_log(const Eigen::Matrix3d& R) noexcept {
+  const Eigen::Vector3d v(R(2, 1) - R(1, 2), R(0, 2) - R(2, 0), R(1, 0) - R(0, 1));  // 2 sin(a) axis
+  const double s = 0.5 * v.norm(), c = 0.5 * (R.trace() - 1.0);
+  if (s < 0.1 && c > 0.0) {
+    const double s2 = s * s;
+    const double k = 1.0 + s2 * (1.0 / 6 + s2 * (3.0 / 40 + s2 * (5.0 / 112 + s2 * (35.0 / 1152))));
+    return (0.5 * k) * v;
+  }
+  if (c > -0.99) return (0.5 * std::atan2(s, c) / s) * v;
+  const Eigen::AngleAxisd aa(R);
+  return aa.axis() * aa.angle();
+}
 }  // namespace detail
 
 /// Forward kinematics of the leg on side `side` (+1 left, -1 right) from its six joint angles.

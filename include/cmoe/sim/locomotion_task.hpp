@@ -190,6 +190,7 @@ class LocomotionTask {
     prev_targets_ = Vector<double>::Zero(n);
     targets_ = Vector<double>::Zero(n);
     kp_scale_ = kd_scale_ = 1.0;
+    reward_joints_ = reward_joint_sets(r_);
     for (Index i = 0; i < n; ++i) targets_(i) = prev_targets_(i) = r_.joints[static_cast<std::size_t>(i)].default_position;
   }
 
@@ -366,7 +367,7 @@ class LocomotionTask {
     update_heading_command();
     // rewards (the authors' air-time bookkeeping around them)
     feet_air_time_begin(st_, r_.policy_dt());
-    reward_ = compute_reward(c_.rewards, st_, r_);
+    reward_ = compute_reward(c_.rewards, st_, r_, &reward_joints_);
     feet_air_time_end(st_);
     StepOutcome out;
     out.reward = reward_.total;
@@ -412,6 +413,18 @@ class LocomotionTask {
     out.segment(layout_.critic_velocity_offset, 3) = (st_.base_lin_vel * c_.obs.lin_vel_scale).cast<float>();
     if (c_.obs.critic_disturbance) out.segment(layout_.critic_velocity_offset + 3, 3) = disturbance_.cast<float>();
     out.segment(layout_.critic_heights_offset, layout_.n_heights) = clean_heights_ * static_cast<float>(c_.obs.height_scale);
+  }
+  /// Hints the cache to load the heap buffers a step reads and writes (the vectorised
+  /// environment calls it for environment k + 1 while it steps k: each environment's state is
+  /// evicted between two of its steps once there are more than a few dozen of them).
+  void prefetch() const noexcept {
+    const auto v = [](const auto& x) { detail::prefetch_bytes(x.data(), sizeof(*x.data()) * static_cast<std::size_t>(x.size())); };
+    v(history_), v(heights_), v(clean_heights_), v(fresh_), v(frame_), v(r_.joints);
+    v(st_.q), v(st_.qd), v(st_.qdd), v(st_.tau), v(st_.last_qd), v(st_.action), v(st_.last_action),
+        v(st_.last_last_action), v(st_.feet), v(st_.penalised_contact_forces);
+    for (const FootState& f : st_.feet) v(f.sole_heights);
+    v(a_q_), v(a_qd_), v(a_tau_), v(prev_targets_), v(targets_), v(penalised_);
+    for (const JointCommand* c : {&cmd_, &adapter_command_}) v(c->q), v(c->qd), v(c->kp), v(c->kd), v(c->tau_ff);
   }
   /// The map the policy saw last (metres, before scaling) and the clean one.
   const Vector<float>& heights() const noexcept { return heights_; }
@@ -578,6 +591,7 @@ class LocomotionTask {
   bool bound_ = false;
   RobotState st_;
   RewardBreakdown reward_;
+  RewardJointSets reward_joints_;
   EpisodeSpec ep_;
   Index steps_ = 0;
   double start_x_ = 0, start_y_ = 0, spawn_ground_ = 0, mass_estimate_ = 32.1;

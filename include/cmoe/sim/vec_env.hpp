@@ -21,6 +21,7 @@
 #include "cmoe/terrain/curriculum.hpp"
 
 #include <functional>  // function
+#include <type_traits>  // is_same_v
 #include <memory>      // shared_ptr, make_shared
 #include <thread>      // thread
 #include <vector>      // vector
@@ -161,16 +162,27 @@ class SimVecEnv final : public VecEnv<S> {
   // (`critic_is_next`: the critic observation is the one just written to next_critic_obs)
   void write_obs(Index e, EnvBuffers<S>& out, bool critic_is_next = false) {
     const LocomotionTask<A>& t = tasks_[static_cast<std::size_t>(e)];
-    Vector<float>& a = scratch_actor();
-    t.actor_observation(a);
-    out.actor_obs.col(e) = a.cast<S>();
+    if constexpr (std::is_same_v<S, float>) {
+      t.actor_observation(out.actor_obs.col(e));
+    } else {
+      Vector<float>& a = scratch_actor();
+      t.actor_observation(a);
+      out.actor_obs.col(e) = a.cast<S>();
+    }
     if (critic_is_next) {
       out.critic_obs.col(e) = out.next_critic_obs.col(e);
       return;
     }
-    Vector<float>& c = scratch_critic();
-    t.critic_observation(c);
-    out.critic_obs.col(e) = c.cast<S>();
+    critic_into(t, out.critic_obs, e);
+  }
+  void critic_into(const LocomotionTask<A>& t, Matrix<S>& m, Index e) const {
+    if constexpr (std::is_same_v<S, float>) {
+      t.critic_observation(m.col(e));
+    } else {
+      Vector<float>& c = scratch_critic();
+      t.critic_observation(c);
+      m.col(e) = c.cast<S>();
+    }
   }
   // per-thread scratch vectors (one per thread that touches them)
   Vector<float>& scratch_actor() const {
@@ -186,15 +198,20 @@ class SimVecEnv final : public VecEnv<S> {
 
   void step_one(Index e, const ConstMatrixRef<S>& actions, Vector<double>& a, EnvBuffers<S>& out) {
     const std::size_t k = static_cast<std::size_t>(e);
+    if (e + 1 < c_.n_envs) {
+      detail::prefetch_bytes(&adapters_[k + 1], sizeof(A));
+      detail::prefetch_bytes(&tasks_[k + 1], sizeof(LocomotionTask<A>));
+      tasks_[k + 1].prefetch();
+      for (const S* col : {&out.actor_obs(0, e + 1), &out.critic_obs(0, e + 1), &out.next_critic_obs(0, e + 1)})
+        detail::prefetch_bytes(col, sizeof(S) * static_cast<std::size_t>(out.actor_obs.rows()));
+    }
     for (Index i = 0; i < spec_.n_actions; ++i) a(i) = static_cast<double>(actions(i, e));
     LocomotionTask<A>& t = tasks_[k];
     const StepOutcome o = t.step(adapters_[k], a, rngs_[k]);
     out.reward(0, e) = static_cast<S>(o.reward);
     out.terminated[k] = o.terminated ? 1 : 0;
     out.truncated[k] = o.truncated ? 1 : 0;
-    Vector<float>& c = scratch_critic();
-    t.critic_observation(c);
-    out.next_critic_obs.col(e) = c.cast<S>();
+    critic_into(t, out.next_critic_obs, e);
     const bool ended = o.terminated || o.truncated;
     if (ended) {
       if (c_.curriculum_enabled)
