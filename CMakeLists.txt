@@ -19,6 +19,7 @@ option(CMOE_HEADER_CHECK "Compile every public header on its own (part of the te
 option(CMOE_UNITY_TESTS "Build the unit tests as one translation unit per test directory" ON)
 option(CMOE_EXTERNAL_TESTS "Test the packaging (consumer projects) and the Python tools" ON)
 option(CMOE_NATIVE "Compile cmoe's own tests, benchmarks and tools with -march=native" ON)
+option(CMOE_BENCH_TORCH "Run LibTorch as bench_policy's peer when CMake finds it" ON)
 option(CMOE_WERROR "Treat warnings as errors in cmoe's own targets" OFF)
 set(CMOE_SANITIZE "" CACHE STRING "Sanitizers for cmoe's own targets, e.g. address,undefined")
 

@@ -1,20 +1,37 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Batch-1 latency of the official-size CMoE policy step (state estimator, terrain estimator,
-// gate, 5 expert actors: 527 -> 12) and of each component, next to a naive per-layer Eigen
-// version of the same network with the same weights, in the same run. Batched throughput at
-// B = 64 as well.
+// Inference latency of the official-size CMoE policy step (state estimator, terrain estimator,
+// gate, 5 expert actors: 527 -> 12), of each component and of the deploy controller's step, at
+// batch 1 warm and cold, with allocations per call; batched throughput at B = 64 and 4096. In
+// the same run and with the same weights: LibTorch (when CMake found it: one thread,
+// InferenceMode, nn::Sequential modules) and a naive per-layer Eigen version. The machine's
+// ceilings are measured first (FMA peak; read bandwidth at the weights' working set and from
+// DRAM) and every result is also given as a multiple of its floor.
 //
-//     bench_policy [--calls N] [--cpu K] [--json FILE]
+//     bench_policy [--calls N] [--cold-calls N] [--cpu K] [--json FILE]
+#include "common/roofline.hpp"
 #include "common/timing.hpp"
+#include "common/torch_peer.hpp"
+#include "support/alloc_counter.hpp"
 
+#include <cmoe/deploy/controller.hpp>
 #include <cmoe/policy/actor_critic.hpp>
+
+#include <nlohmann/json.hpp>
 
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <functional>
+#include <memory>
 #include <string>
 #include <vector>
+
+#ifdef CMOE_BENCH_HAVE_FLAGS_HEADER
+#include "bench_build_flags.hpp"
+#else
+#define CMOE_BENCH_FLAGS "unknown"
+#endif
 
 using namespace cmoe;
 using cmoe::bench::now_ns;
@@ -67,99 +84,296 @@ bench::LatencyStats time_calls(int calls, F&& f) {
   return bench::summarize(ns);
 }
 
+// each call after the caches were evicted (the eviction untimed)
+template <class F>
+bench::LatencyStats time_cold(int calls, bench::CacheFlusher& flusher, F&& f) {
+  for (int i = 0; i < 10; ++i) f();
+  std::vector<double> ns;
+  for (int i = 0; i < calls; ++i) {
+    flusher.flush();
+    const auto t0 = now_ns();
+    f();
+    ns.push_back(static_cast<double>(now_ns() - t0));
+  }
+  return bench::summarize(ns);
+}
+
+// heap allocations per call (-1 where this build cannot count them)
+template <class F>
+double allocations_per_call(F&& f, int calls = 100) {
+  if (!test::alloc_counting_available()) return -1;
+  f();
+  test::AllocationWindow w;
+  for (int i = 0; i < calls; ++i) f();
+  return static_cast<double>(w.count()) / calls;
+}
+
+Index macs(const Linear<float>& l) { return l.W.size(); }
+Index macs(const Mlp<float>& m) {
+  Index n = 0;
+  for (const auto& l : m.layers) n += macs(l);
+  return n;
+}
+Index params(const Linear<float>& l) { return l.W.size() + l.b.size(); }
+Index params(const Mlp<float>& m) {
+  Index n = 0;
+  for (const auto& l : m.layers) n += params(l);
+  return n;
+}
+
+struct Cost {
+  double bytes = 0, flops = 0;  // fp32 weights read, 2 x multiply-adds, per sample
+};
+
 struct Row {
-  std::string name;
+  std::string section, name;
   bench::LatencyStats s;
-  double per = 1.0;
+  double per = 1.0;       // samples per call (batched rows)
+  double floor_us = 0;    // per call
+  double allocs = -1;
+  double extra = 0;       // batched rows: samples/s
 };
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  int calls = 20000, cpu = -1;
+  int calls = 20000, cold_calls = 300, cpu = -1;
   std::string json_path;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    if (!std::strcmp(argv[i], "--calls")) calls = std::atoi(argv[i + 1]);
-    if (!std::strcmp(argv[i], "--cpu")) cpu = std::atoi(argv[i + 1]);
-    if (!std::strcmp(argv[i], "--json")) json_path = argv[i + 1];
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--calls" && i + 1 < argc) calls = std::atoi(argv[++i]);
+    else if (a == "--cold-calls" && i + 1 < argc) cold_calls = std::atoi(argv[++i]);
+    else if (a == "--cpu" && i + 1 < argc) cpu = std::atoi(argv[++i]);
+    else if (a == "--json" && i + 1 < argc) json_path = argv[++i];
+    else {
+      std::fprintf(stderr, "usage: bench_policy [--calls N] [--cold-calls N] [--cpu K] [--json FILE]\n");
+      return 2;
+    }
+  }
+  if (calls < 100 || cold_calls < 10) {
+    std::fprintf(stderr, "bench_policy: --calls >= 100 and --cold-calls >= 10\n");
+    return 2;
   }
   const bool pinned = cpu >= 0 && bench::pin_to_cpu(cpu);
-  std::printf("cpu: %s%s\ncompiler: %s\nEigen SIMD: %s\n\n", bench::cpu_name().c_str(),
-              pinned ? " (pinned)" : "", bench::compiler_name().c_str(),
-              bench::simd_in_use().c_str());
 
   Rng rng(1);
   const ActorCritic<float> m = make_actor_critic<float>(official_config(), rng);
-  auto ws = make_workspace(m, 64, WorkspaceKind::Inference);
+  std::unique_ptr<bench::TorchPeer> torch = bench::make_torch_peer(m);
+  std::printf("cpu: %s%s\ncompiler: %s\nflags: %s\nEigen SIMD: %s\npeer: %s\n\n", bench::cpu_name().c_str(),
+              pinned ? " (pinned)" : "", bench::compiler_name().c_str(), CMOE_BENCH_FLAGS,
+              bench::simd_in_use().c_str(),
+              torch ? torch->description().c_str() : "LibTorch not built (CMake did not find Torch)");
+
+  // ---- the network's bytes and FLOPs per sample ----
+  const auto& se = m.state_estimator;
+  const auto& te = m.terrain_estimator;
+  const Cost c_se{4.0 * static_cast<double>(params(se.encoder) + params(se.fc_mu) + params(se.fc_explicit)),
+                  2.0 * static_cast<double>(macs(se.encoder) + macs(se.fc_mu) + macs(se.fc_explicit))};
+  const Cost c_te{4.0 * static_cast<double>(params(te.encoder) + params(te.fc_mu)),
+                  2.0 * static_cast<double>(macs(te.encoder) + macs(te.fc_mu))};
+  const Cost c_gate{4.0 * static_cast<double>(params(m.gate.net)), 2.0 * static_cast<double>(macs(m.gate.net))};
+  const Cost c_expert{4.0 * static_cast<double>(params(m.actors.experts[0])),
+                      2.0 * static_cast<double>(macs(m.actors.experts[0]))};
+  const double n_exp = static_cast<double>(m.actors.experts.size());
+  const Cost c_step{c_se.bytes + c_te.bytes + c_gate.bytes + n_exp * c_expert.bytes,
+                    c_se.flops + c_te.flops + c_gate.flops + n_exp * c_expert.flops};
+
+  // ---- the machine's ceilings ----
+  const double peak = bench::fma_peak_gflops();
+  const double bw_set = bench::read_bandwidth_gbs(static_cast<std::size_t>(c_step.bytes));
+  const double bw_dram = bench::read_bandwidth_gbs(std::size_t(256) << 20, 3);
+  std::printf("roofline: FMA peak %.1f GFLOP/s; read bandwidth %.1f GB/s at the step's %.2f MB working set (L3), "
+              "%.1f GB/s from DRAM (256 MiB)\n",
+              peak, bw_set, c_step.bytes * 1e-6, bw_dram);
+  std::printf("policy step: %.2f MB fp32 weights, %.2f MFLOP per sample; floors: %.1f us (L3), %.1f us (DRAM), "
+              "%.1f us (FMA peak)\n\n",
+              c_step.bytes * 1e-6, c_step.flops * 1e-6, c_step.bytes / bw_set * 1e-3, c_step.bytes / bw_dram * 1e-3,
+              c_step.flops / peak * 1e-3);
+  const auto warm_floor = [&](const Cost& c) { return std::max(c.bytes / bw_set, c.flops / peak) * 1e-3; };
+  const auto cold_floor = [&](const Cost& c) { return std::max(c.bytes / bw_dram, c.flops / peak) * 1e-3; };
+
+  auto ws = make_workspace(m, 4096, WorkspaceKind::Inference);
   Vector<float> obs(527);
   fill_normal(rng, obs);
-  Matrix<float> obs64(527, 64);
+  Matrix<float> obs64(527, 64), obs4096(527, 4096);
   fill_normal(rng, obs64);
+  fill_normal(rng, obs4096);
   Vector<float> gate(5);
   volatile float sink = 0;
 
-  // the two implementations agree on these weights
-  const Vector<float> a = act(m, ws, obs);
-  const Vector<float> b = naive_act(m, obs, gate);
-  std::printf("max |cmoe - naive| action difference: %.3g\n",
-              static_cast<double>((a - b).cwiseAbs().maxCoeff()));
+  // ---- agreement: the three implementations on the same weights ----
+  const Vector<float> a_cmoe = act(m, ws, obs);
+  const Vector<float> a_naive = naive_act(m, obs, gate);
+  std::printf("max |cmoe - naive| action difference: %.3g\n", static_cast<double>((a_cmoe - a_naive).cwiseAbs().maxCoeff()));
+  double torch_diff = -1;
+  Matrix<float> t_out(12, 4096);
+  if (torch) {
+    torch->act(obs64.data(), 64, t_out.data());
+    const Matrix<float> a64 = act(m, ws, obs64);
+    torch_diff = static_cast<double>((a64 - t_out.leftCols(64)).cwiseAbs().maxCoeff());
+    std::printf("max |cmoe - libtorch| action difference (64 observations): %.3g\n", torch_diff);
+  }
+  std::printf("\n");
 
-  Index inference_params = parameter_count(m.state_estimator.encoder) +
-                           parameter_count(m.state_estimator.fc_mu) +
-                           parameter_count(m.state_estimator.fc_explicit) +
-                           parameter_count(m.terrain_estimator.encoder) +
-                           parameter_count(m.terrain_estimator.fc_mu) + parameter_count(m.gate);
-  for (const auto& e : m.actors.experts) inference_params += parameter_count(e);
-  std::printf("policy step weights: %ld parameters, %.2f MB fp32\n\n",
-              static_cast<long>(inference_params), 4e-6 * static_cast<double>(inference_params));
+  // ---- the controller ----
+  auto net = std::make_shared<const ActorCritic<float>>(m);
+  ControllerConfig cc;
+  auto made = make_controller(paper_policy_spec(), net, cc);
+  if (!made) {
+    std::fprintf(stderr, "%s\n", made.error().message().c_str());
+    return 1;
+  }
+  PolicyController controller = std::move(made).value();
+  const RobotDescription g1 = g1_description();
+  std::vector<double> q(12), qd(12, 0.0);
+  for (std::size_t i = 0; i < 12; ++i) q[i] = g1.joints[i].default_position;
+  std::vector<float> heights(77, 0.0f);
+  Measurement meas;
+  meas.joint_positions = q.data();
+  meas.joint_velocities = qd.data();
+  meas.heights = heights.data();
+  meas.command = Eigen::Vector3d(0.8, 0, 0);
+  double clock = 0;
+  const auto controller_step = [&] {
+    clock += 0.02;
+    meas.time = meas.heights_time = clock;
+    sink = sink + static_cast<float>(controller.step(meas).q(0));
+  };
 
+  // ---- batch 1, warm ----
   std::vector<Row> rows;
-  rows.push_back(
-      {"cmoe policy step, batch 1", time_calls(calls, [&] { sink = sink + act(m, ws, obs)(0); })});
-  rows.push_back({"naive per-layer Eigen, batch 1",
-                  time_calls(calls, [&] { sink = sink + naive_act(m, obs, gate)(0); })});
+  const auto add = [&](const std::string& section, const std::string& name, const std::function<void()>& f,
+                       double floor_us, bool cold, bench::CacheFlusher* flusher) {
+    Row r;
+    r.section = section;
+    r.name = name;
+    r.s = cold ? time_cold(cold_calls, *flusher, f) : time_calls(calls, f);
+    r.floor_us = floor_us;
+    r.allocs = allocations_per_call(f);
+    rows.push_back(r);
+  };
+  const auto step_cmoe = [&] { sink = sink + act(m, ws, obs)(0); };
+  const auto step_naive = [&] { sink = sink + naive_act(m, obs, gate)(0); };
+  const auto step_torch = [&] {
+    torch->act(obs.data(), 1, t_out.data());
+    sink = sink + t_out(0, 0);
+  };
+  add("batch 1, warm", "cmoe policy step", step_cmoe, warm_floor(c_step), false, nullptr);
+  if (torch) add("batch 1, warm", "LibTorch policy step", step_torch, warm_floor(c_step), false, nullptr);
+  add("batch 1, warm", "naive per-layer Eigen policy step", step_naive, warm_floor(c_step), false, nullptr);
+  add("batch 1, warm", "cmoe controller step (PolicyController)", controller_step, warm_floor(c_step), false, nullptr);
   auto se_ws = make_workspace(m.state_estimator, 1, false);
-  rows.push_back({"  state estimator encoder", time_calls(calls, [&] {
-                    encode(m.state_estimator, se_ws, obs.head(450));
-                    sink = sink + se_ws.mu(0, 0);
-                  })});
+  add("batch 1, warm", "  state estimator", [&] {
+        encode(m.state_estimator, se_ws, obs.head(450));
+        sink = sink + se_ws.mu(0, 0);
+      }, warm_floor(c_se), false, nullptr);
   auto te_ws = make_workspace(m.terrain_estimator, 1, false);
-  rows.push_back({"  terrain estimator encoder", time_calls(calls, [&] {
-                    encode(m.terrain_estimator, te_ws, obs.tail(77));
-                    sink = sink + te_ws.latent(0, 0);
-                  })});
+  add("batch 1, warm", "  terrain estimator", [&] {
+        encode(m.terrain_estimator, te_ws, obs.tail(77));
+        sink = sink + te_ws.latent(0, 0);
+      }, warm_floor(c_te), false, nullptr);
   auto g_ws = make_workspace(m.gate, 1);
+  act(m, ws, obs);
   const Vector<float> x157 = ws.policy_input.col(0);
-  rows.push_back(
-      {"  gate", time_calls(calls, [&] { sink = sink + forward(m.gate, g_ws, x157)(0); })});
+  add("batch 1, warm", "  gate", [&] { sink = sink + forward(m.gate, g_ws, x157)(0); }, warm_floor(c_gate), false,
+      nullptr);
   auto e_ws = make_workspace(m.actors.experts[0], 1);
-  rows.push_back({"  one expert actor", time_calls(calls, [&] {
-                    sink = sink + forward(m.actors.experts[0], e_ws, x157)(0);
-                  })});
-  rows.push_back({"cmoe policy step, batch 64 (per sample)",
-                  time_calls(calls / 40, [&] { sink = sink + act(m, ws, obs64)(0); }), 64.0});
+  add("batch 1, warm", "  one expert actor", [&] { sink = sink + forward(m.actors.experts[0], e_ws, x157)(0); },
+      warm_floor(c_expert), false, nullptr);
 
-  std::printf("| %-40s | %8s | %8s | %8s | %8s |\n", "variant (us)", "median", "p99", "p99.9",
-              "max");
-  std::printf("|%s|----------|----------|----------|----------|\n", std::string(42, '-').c_str());
-  for (const auto& r : rows)
-    std::printf("| %-40s | %8.2f | %8.2f | %8.2f | %8.2f |\n", r.name.c_str(),
-                r.s.median_us / r.per, r.s.p99_us / r.per, r.s.p999_us / r.per, r.s.max_us / r.per);
-  std::printf("\nnaive / cmoe median ratio at batch 1: %.2f\n",
-              rows[1].s.median_us / rows[0].s.median_us);
+  // ---- batch 1, cold: the caches evicted before each call ----
+  bench::CacheFlusher flusher;
+  add("batch 1, cold", "cmoe policy step", step_cmoe, cold_floor(c_step), true, &flusher);
+  if (torch) add("batch 1, cold", "LibTorch policy step", step_torch, cold_floor(c_step), true, &flusher);
+  add("batch 1, cold", "naive per-layer Eigen policy step", step_naive, cold_floor(c_step), true, &flusher);
+  add("batch 1, cold", "cmoe controller step (PolicyController)", controller_step, cold_floor(c_step), true, &flusher);
+
+  // ---- batched ----
+  for (const Index B : {Index(64), Index(4096)}) {
+    const Matrix<float>& X = B == 64 ? obs64 : obs4096;
+    const int n = B == 64 ? std::max(10, calls / 50) : std::max(3, calls / 1000);
+    const double fl = c_step.flops * static_cast<double>(B) / peak * 1e-3;  // compute-bound floor
+    const std::string sec = "batch " + std::to_string(B);
+    Row r;
+    r.section = sec;
+    r.name = "cmoe policy step";
+    r.per = static_cast<double>(B);
+    r.s = time_calls(n, [&] { sink = sink + act(m, ws, X)(0, 0); });
+    r.floor_us = fl;
+    r.allocs = allocations_per_call([&] { sink = sink + act(m, ws, X)(0, 0); }, 3);
+    rows.push_back(r);
+    if (torch) {
+      Row t = r;
+      t.name = "LibTorch policy step";
+      t.s = time_calls(n, [&] {
+        torch->act(X.data(), static_cast<long>(B), t_out.data());
+        sink = sink + t_out(0, 0);
+      });
+      t.allocs = allocations_per_call([&] { torch->act(X.data(), static_cast<long>(B), t_out.data()); }, 3);
+      rows.push_back(t);
+    }
+  }
+
+  // ---- report ----
+  std::string section;
+  for (const Row& r : rows) {
+    if (r.section != section) {
+      section = r.section;
+      const bool batched = r.per > 1;
+      std::printf("\n%s%s\n", section.c_str(), batched ? " (per call; samples/s from the median)" : " (us)");
+      std::printf("| %-44s | %9s | %9s | %9s | %9s | %9s | %8s | %7s |\n", "variant", "median", "p99", "p99.9", "max",
+                  batched ? "samples/s" : "floor", "x floor", "allocs");
+      std::printf("|%s|-----------|-----------|-----------|-----------|-----------|----------|---------|\n",
+                  std::string(46, '-').c_str());
+    }
+    const double thr = r.per > 1 ? r.per / (r.s.median_us * 1e-6) : 0;
+    char allocs[32];
+    if (r.allocs < 0) std::snprintf(allocs, sizeof allocs, "n/a");
+    else std::snprintf(allocs, sizeof allocs, "%.1f", r.allocs);
+    std::printf("| %-44s | %9.2f | %9.2f | %9.2f | %9.2f | %9.0f | %8.2f | %7s |\n", r.name.c_str(), r.s.median_us,
+                r.s.p99_us, r.s.p999_us, r.s.max_us, r.per > 1 ? thr : r.floor_us, r.s.median_us / r.floor_us, allocs);
+  }
+  const auto find = [&](const std::string& sec, const std::string& name) -> const Row* {
+    for (const Row& r : rows)
+      if (r.section == sec && r.name == name) return &r;
+    return nullptr;
+  };
+  std::printf("\n");
+  if (const Row* t = find("batch 1, warm", "LibTorch policy step"))
+    std::printf("LibTorch / cmoe median at batch 1, warm: %.2f\n", t->s.median_us / find("batch 1, warm", "cmoe policy step")->s.median_us);
+  std::printf("naive / cmoe median at batch 1, warm: %.2f\n",
+              find("batch 1, warm", "naive per-layer Eigen policy step")->s.median_us / find("batch 1, warm", "cmoe policy step")->s.median_us);
+  if (const Row* t = find("batch 4096", "LibTorch policy step"))
+    std::printf("cmoe / LibTorch throughput at B = 4096: %.2f\n", t->s.median_us / find("batch 4096", "cmoe policy step")->s.median_us);
 
   if (!json_path.empty()) {
-    std::ofstream f(json_path);
-    f << "{\"cpu\": \"" << bench::cpu_name() << "\", \"compiler\": \"" << bench::compiler_name()
-      << "\", \"simd\": \"" << bench::simd_in_use() << "\", \"results\": [";
-    for (std::size_t i = 0; i < rows.size(); ++i) {
-      const auto& r = rows[i];
-      f << (i ? ", " : "") << "{\"name\": \"" << r.name
-        << "\", \"median_us\": " << r.s.median_us / r.per << ", \"p99_us\": " << r.s.p99_us / r.per
-        << ", \"p999_us\": " << r.s.p999_us / r.per << ", \"max_us\": " << r.s.max_us / r.per
-        << ", \"samples\": " << r.s.samples << "}";
-    }
-    f << "]}\n";
+    nlohmann::json j;
+    j["cpu"] = bench::cpu_name();
+    j["compiler"] = bench::compiler_name();
+    j["flags"] = CMOE_BENCH_FLAGS;
+    j["simd"] = bench::simd_in_use();
+    j["peer"] = torch ? torch->description() : std::string("none");
+    j["pinned"] = pinned;
+    j["fma_peak_gflops"] = peak;
+    j["bandwidth_working_set_gbs"] = bw_set;
+    j["bandwidth_dram_gbs"] = bw_dram;
+    j["step_weight_bytes"] = c_step.bytes;
+    j["step_flops"] = c_step.flops;
+    j["max_abs_diff_naive"] = (a_cmoe - a_naive).cwiseAbs().maxCoeff();
+    j["max_abs_diff_libtorch"] = torch_diff;
+    for (const Row& r : rows)
+      j["results"].push_back({{"section", r.section}, {"name", r.name}, {"median_us", r.s.median_us},
+                              {"p99_us", r.s.p99_us}, {"p999_us", r.s.p999_us}, {"max_us", r.s.max_us},
+                              {"samples", r.s.samples}, {"batch", r.per}, {"floor_us", r.floor_us},
+                              {"x_floor", r.s.median_us / r.floor_us}, {"allocations_per_call", r.allocs}});
+    std::ofstream(json_path) << j.dump(2) << "\n";
+  }
+  // the timings mean something only if the implementations compute the same policy
+  const double naive_diff = static_cast<double>((a_cmoe - a_naive).cwiseAbs().maxCoeff());
+  if (!(naive_diff <= 1e-5) || (torch && !(torch_diff <= 1e-5))) {
+    std::fprintf(stderr, "bench_policy: the implementations disagree (naive %.3g, libtorch %.3g)\n", naive_diff,
+                 torch_diff);
+    return 1;
   }
   return 0;
 }

@@ -17,7 +17,8 @@ for group in "$@"; do
     test) want+=(cmake make g++ libeigen3-dev nlohmann-json3-dev doctest-dev clang python3-torch
                  python3-numpy) ;;
     python) want+=(python3-torch python3-numpy) ;;
-    *) echo "setup_deps.sh: unknown group '$group' (build, test, python)" >&2; exit 2 ;;
+    bench) want+=(cmake make g++ libeigen3-dev nlohmann-json3-dev doctest-dev libtorch-dev libopenblas-dev) ;;
+    *) echo "setup_deps.sh: unknown group '$group' (build, test, python, bench)" >&2; exit 2 ;;
   esac
 done
 
