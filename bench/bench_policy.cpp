@@ -14,11 +14,14 @@
 #include "support/alloc_counter.hpp"
 
 #include <cmoe/deploy/controller.hpp>
+#include <cmoe/deploy/embedded_view.hpp>
+#include <cmoe/sim.hpp>
 #include <cmoe/policy/actor_critic.hpp>
 
 #include <nlohmann/json.hpp>
 
 #include <cstdio>
+#include <cstdint>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
@@ -281,12 +284,34 @@ int main(int argc, char** argv) {
   add("batch 1, warm", "  one expert actor", [&] { sink = sink + forward(m.actors.experts[0], e_ws, x157)(0); },
       warm_floor(c_expert), false, nullptr);
 
+  // ---- reduced-precision weights and gate-sparse inference (the embedded runtime) ----
+  const EmbeddedView v32 = make_embedded_view(m);
+  const EmbeddedView v16 = make_embedded_view(m, WeightFormat::BF16);
+  const EmbeddedView v8 = make_embedded_view(m, WeightFormat::Int8);
+  std::vector<float> scratch_store(static_cast<std::size_t>(embedded_scratch_size(v32.network)) + 16);
+  float* scratch = reinterpret_cast<float*>((reinterpret_cast<std::uintptr_t>(scratch_store.data()) + 63) & ~std::uintptr_t(63));
+  float e_out[12];
+  const auto emb = [&](const EmbeddedView& v, float tau) {
+    return [&v, tau, scratch, &e_out, &obs, &sink] {
+      embedded_act(v.network, scratch, obs.data(), e_out, nullptr, tau);
+      sink = sink + e_out[0];
+    };
+  };
+  const auto cost_of = [&](const EmbeddedView& v) {
+    return Cost{static_cast<double>(v.weight_bytes()), c_step.flops};
+  };
+  add("batch 1, warm", "embedded step, fp32 weights", emb(v32, 0.0f), warm_floor(cost_of(v32)), false, nullptr);
+  add("batch 1, warm", "embedded step, bf16 weights", emb(v16, 0.0f), warm_floor(cost_of(v16)), false, nullptr);
+  add("batch 1, warm", "embedded step, int8 weights", emb(v8, 0.0f), warm_floor(cost_of(v8)), false, nullptr);
+
   // ---- batch 1, cold: the caches evicted before each call ----
   bench::CacheFlusher flusher;
   add("batch 1, cold", "cmoe policy step", step_cmoe, cold_floor(c_step), true, &flusher);
   if (torch) add("batch 1, cold", "LibTorch policy step", step_torch, cold_floor(c_step), true, &flusher);
   add("batch 1, cold", "naive per-layer Eigen policy step", step_naive, cold_floor(c_step), true, &flusher);
   add("batch 1, cold", "cmoe controller step (PolicyController)", controller_step, cold_floor(c_step), true, &flusher);
+  add("batch 1, cold", "embedded step, bf16 weights", emb(v16, 0.0f), cold_floor(cost_of(v16)), true, &flusher);
+  add("batch 1, cold", "embedded step, int8 weights", emb(v8, 0.0f), cold_floor(cost_of(v8)), true, &flusher);
 
   // ---- batched ----
   for (const Index B : {Index(64), Index(4096)}) {
@@ -314,6 +339,70 @@ int main(int argc, char** argv) {
     }
   }
 
+  // ---- the action error of the reduced formats and of gate-sparse steps, over observations the
+  // policy meets: 64 harness robots on the curriculum grid driven by this network for 50 steps
+  std::vector<Vector<float>> real_obs;
+  {
+    SimVecEnvConfig ec;
+    ec.n_envs = 64;
+    auto env = make_harness_vec_env<float>(ec);
+    if (!env) {
+      std::fprintf(stderr, "%s\n", env.error().message().c_str());
+      return 1;
+    }
+    Rng erng(7);
+    EnvBuffers<float> eb;
+    env.value()->reset(erng, eb);
+    for (int t = 0; t < 50; ++t) {
+      for (Index e = 0; e < ec.n_envs; ++e) real_obs.emplace_back(eb.actor_obs.col(e));
+      const Matrix<float> actions = act(m, ws, eb.actor_obs);
+      env.value()->step(actions, erng, eb);
+    }
+  }
+  struct ErrRow {
+    std::string name;
+    double max_err = 0, mean_err = 0, skipped_mean = 0, experts_run = 0;
+  };
+  std::vector<ErrRow> errs;
+  const auto measure = [&](const std::string& name, const EmbeddedView& v, float tau) {
+    ErrRow r;
+    r.name = name;
+    float ref[12], got[12], w[5];
+    double sum = 0;
+    for (const Vector<float>& o : real_obs) {
+      embedded_act(v32.network, scratch, o.data(), ref, w);
+      const float skipped = embedded_act(v.network, scratch, o.data(), got, nullptr, tau);
+      for (int i = 0; i < 12; ++i) {
+        const double d = std::abs(static_cast<double>(got[i]) - ref[i]);
+        r.max_err = std::max(r.max_err, d);
+        sum += d;
+      }
+      r.skipped_mean += skipped;
+      for (int e = 0; e < 5; ++e) r.experts_run += w[e] >= tau ? 1 : 0;
+    }
+    const double n = static_cast<double>(real_obs.size());
+    r.mean_err = sum / (12 * n);
+    r.skipped_mean /= n;
+    r.experts_run /= n;
+    errs.push_back(r);
+  };
+  measure("bf16 weights", v16, 0.0f);
+  measure("int8 weights", v8, 0.0f);
+  double gate_min = 1, gate_max = 0;
+  {
+    float a_[12], w[5];
+    for (const Vector<float>& o : real_obs) {
+      embedded_act(v32.network, scratch, o.data(), a_, w);
+      for (float x : w) gate_min = std::min(gate_min, static_cast<double>(x)), gate_max = std::max(gate_max, static_cast<double>(x));
+    }
+  }
+  for (float tau : {0.05f, 0.15f, 0.2f}) {
+    char nm[64];
+    std::snprintf(nm, sizeof nm, "fp32, gate-sparse below %.2f", static_cast<double>(tau));
+    measure(nm, v32, tau);
+  }
+  const double action_scale = g1.action_scale;
+
   // ---- report ----
   std::string section;
   for (const Row& r : rows) {
@@ -338,11 +427,24 @@ int main(int argc, char** argv) {
       if (r.section == sec && r.name == name) return &r;
     return nullptr;
   };
+  std::printf("\naction error against fp32 over %zu observations from harness robots driven by this network "
+              "(action units; the joint targets move by %.2f x this); gate weights seen: %.3f-%.3f\n",
+              real_obs.size(), action_scale, gate_min, gate_max);
+  std::printf("| %-32s | %10s | %10s | %12s | %12s |\n", "variant", "max |da|", "mean |da|", "experts run", "gate skipped");
+  std::printf("|----------------------------------|------------|------------|--------------|--------------|\n");
+  for (const ErrRow& r : errs)
+    std::printf("| %-32s | %10.3g | %10.3g | %12.2f | %12.4f |\n", r.name.c_str(), r.max_err, r.mean_err, r.experts_run,
+                r.skipped_mean);
   std::printf("\n");
   if (const Row* t = find("batch 1, warm", "LibTorch policy step"))
     std::printf("LibTorch / cmoe median at batch 1, warm: %.2f\n", t->s.median_us / find("batch 1, warm", "cmoe policy step")->s.median_us);
   std::printf("naive / cmoe median at batch 1, warm: %.2f\n",
               find("batch 1, warm", "naive per-layer Eigen policy step")->s.median_us / find("batch 1, warm", "cmoe policy step")->s.median_us);
+  std::printf("bf16 / fp32 embedded step median at batch 1, warm: %.2f; int8 / fp32: %.2f\n",
+              find("batch 1, warm", "embedded step, bf16 weights")->s.median_us /
+                  find("batch 1, warm", "embedded step, fp32 weights")->s.median_us,
+              find("batch 1, warm", "embedded step, int8 weights")->s.median_us /
+                  find("batch 1, warm", "embedded step, fp32 weights")->s.median_us);
   if (const Row* t = find("batch 4096", "LibTorch policy step"))
     std::printf("cmoe / LibTorch throughput at B = 4096: %.2f\n", t->s.median_us / find("batch 4096", "cmoe policy step")->s.median_us);
 
@@ -361,6 +463,10 @@ int main(int argc, char** argv) {
     j["step_flops"] = c_step.flops;
     j["max_abs_diff_naive"] = (a_cmoe - a_naive).cwiseAbs().maxCoeff();
     j["max_abs_diff_libtorch"] = torch_diff;
+    for (const ErrRow& r : errs)
+      j["action_error"].push_back({{"name", r.name}, {"max_abs", r.max_err}, {"mean_abs", r.mean_err},
+                                   {"experts_run", r.experts_run}, {"gate_skipped", r.skipped_mean}});
+    j["action_error_observations"] = real_obs.size();
     for (const Row& r : rows)
       j["results"].push_back({{"section", r.section}, {"name", r.name}, {"median_us", r.s.median_us},
                               {"p99_us", r.s.p99_us}, {"p999_us", r.s.p999_us}, {"max_us", r.s.max_us},

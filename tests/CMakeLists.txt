@@ -36,6 +36,7 @@ add_executable(cmoe_tests
   nn/normalize.cpp
   nn/normalizer.cpp
   nn/parameters.cpp
+  nn/reduced_precision.cpp
   estimators/state_estimator.cpp
   estimators/terrain_estimator.cpp
   moe/gate.cpp
@@ -94,6 +95,33 @@ if(CMOE_UNITY_TESTS)
   endforeach()
 endif()
 doctest_discover_tests(cmoe_tests)
+
+# ---- the reduced-precision kernels on the other instruction sets (x86: AVX2, SSE2; and the
+# plain loops), where the unit tests above run the widest the machine has ----
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
+  set(_cmoe_rp_isas sse2 portable)
+  include(CheckCXXSourceRuns)
+  set(CMAKE_REQUIRED_FLAGS "-mavx2 -mfma")
+  check_cxx_source_runs("#include <immintrin.h>
+    int main() { __m256 a = _mm256_set1_ps(1.0f); a = _mm256_fmadd_ps(a, a, a);
+                 return _mm256_cvtss_f32(a) == 2.0f ? 0 : 1; }" CMOE_MACHINE_RUNS_AVX2)
+  unset(CMAKE_REQUIRED_FLAGS)
+  if(CMOE_MACHINE_RUNS_AVX2)
+    list(APPEND _cmoe_rp_isas avx2)
+  endif()
+  foreach(isa IN LISTS _cmoe_rp_isas)
+    add_executable(cmoe_tests_rp_${isa} main.cpp nn/reduced_precision.cpp)
+    target_link_libraries(cmoe_tests_rp_${isa} PRIVATE cmoe::cmoe cmoe_dev_options doctest::doctest)
+    target_compile_definitions(cmoe_tests_rp_${isa} PRIVATE CMOE_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden")
+    target_include_directories(cmoe_tests_rp_${isa} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    add_test(NAME reduced_precision_${isa} COMMAND cmoe_tests_rp_${isa})
+  endforeach()
+  if(CMOE_MACHINE_RUNS_AVX2)
+    target_compile_options(cmoe_tests_rp_avx2 PRIVATE -mavx2 -mfma -mno-avx512f)
+  endif()
+  target_compile_options(cmoe_tests_rp_sse2 PRIVATE -mno-avx512f -mno-avx2 -mno-fma -mno-avx)
+  target_compile_definitions(cmoe_tests_rp_portable PRIVATE CMOE_REDUCED_PRECISION_PORTABLE)
+endif()
 
 # ---- the benchmark tool: a short run writes its JSON; bad arguments are refused ----
 if(TARGET cmoe_benchmark)

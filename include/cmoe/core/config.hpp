@@ -69,6 +69,15 @@ namespace cmoe::detail {
   } while (false)
 #endif
 
+// CMOE_RESTRICT: the pointer is the only way to its data in its scope (kernels over raw arrays)
+#if defined(__GNUC__) || defined(__clang__)
+#define CMOE_RESTRICT __restrict__
+#elif defined(_MSC_VER)
+#define CMOE_RESTRICT __restrict
+#else
+#define CMOE_RESTRICT
+#endif
+
 namespace cmoe {
 namespace detail {
 /// Asks the cache to start loading the `bytes` bytes at `p`: a hint, no effect where the compiler

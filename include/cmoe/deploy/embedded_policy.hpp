@@ -12,10 +12,16 @@
 /// The arithmetic is the library's own, operation for operation (the same Eigen GEMV on the
 /// same column-major weights, bias, activation, softmax and mixture in expert order), so an
 /// embedded policy gives the loaded model's actions bit for bit (a test compares them).
+///
+/// Past fp32: layers may hold their weights as bf16 or int8 (`WeightFormat`, converted as they
+/// are read; `make_embedded_view(model, format)` builds them), which at batch 1 moves half or a
+/// quarter of the bytes, and `embedded_act` can skip experts the gate gives less than a
+/// threshold (gate-sparse inference, with the weight left out reported).
 
 #include "cmoe/core/config.hpp"
 #include "cmoe/core/types.hpp"
 #include "cmoe/nn/activation.hpp"
+#include "cmoe/nn/reduced_precision.hpp"
 #include "cmoe/nn/softmax.hpp"
 
 CMOE_EIGEN_INCLUDE_BEGIN  // GCC bug 105593, see core/types.hpp
@@ -23,13 +29,24 @@ CMOE_EIGEN_INCLUDE_BEGIN  // GCC bug 105593, see core/types.hpp
 CMOE_EIGEN_INCLUDE_END
 
 #include <algorithm>  // max
+#include <cstdint>    // uint16_t, int8_t
 
 namespace cmoe {
 
 struct EmbeddedLinear {
-  const float* W = nullptr;  ///< weights (n_out x n_in), column-major
-  const float* b = nullptr;  ///< bias (n_out)
+  const float* W = nullptr;  ///< F32 weights (n_out x n_in), column-major
+  const float* b = nullptr;  ///< bias (n_out), always fp32
   Index n_out = 0, n_in = 0;
+  WeightFormat format = WeightFormat::F32;
+  const std::uint16_t* W16 = nullptr;  ///< BF16 weights, panel layout (nn/reduced_precision.hpp)
+  const std::int8_t* W8 = nullptr;     ///< Int8 codes, panel layout
+  const float* scale = nullptr;        ///< Int8: one per output row
+  /// Bytes of weights and bias read per call.
+  Index weight_bytes() const noexcept {
+    if (format == WeightFormat::F32) return 4 * n_out * n_in + 4 * n_out;
+    const Index per = format == WeightFormat::BF16 ? 2 : 1;
+    return per * panel_storage_size(n_out, n_in) + 4 * n_out * (format == WeightFormat::Int8 ? 2 : 1);
+  }
 };
 
 struct EmbeddedMlp {
@@ -103,8 +120,19 @@ inline EmbeddedScratchLayout embedded_layout(const EmbeddedNetwork& n) noexcept 
 inline Index embedded_scratch_size(const EmbeddedNetwork& n) noexcept { return detail::embedded_layout(n).size; }
 
 namespace detail {
+// y = W x + b (bf16), y = diag(scale) Q x + b (int8: the row scale applied once, at the end)
+inline void embedded_linear_bf16(const EmbeddedLinear& L, const float* x, float* y) noexcept {
+  panel_gemv(L.W16, L.n_out, L.n_in, x, y);
+  for (Index i = 0; i < L.n_out; ++i) y[i] += L.b[i];
+}
+inline void embedded_linear_int8(const EmbeddedLinear& L, const float* x, float* y) noexcept {
+  panel_gemv(L.W8, L.n_out, L.n_in, x, y);
+  for (Index i = 0; i < L.n_out; ++i) y[i] = L.scale[i] * y[i] + L.b[i];
+}
 // y = W x + b
 inline void embedded_linear(const EmbeddedLinear& L, const float* x, float* y_out) noexcept {
+  if (L.format == WeightFormat::BF16) return embedded_linear_bf16(L, x, y_out);
+  if (L.format == WeightFormat::Int8) return embedded_linear_int8(L, x, y_out);
   Eigen::Map<const Matrix<float>> W(L.W, L.n_out, L.n_in);
   Eigen::Map<const Vector<float>> bias(L.b, L.n_out);
   Eigen::Map<const Vector<float>> x_(x, L.n_in);
@@ -130,8 +158,13 @@ inline const float* embedded_mlp(const EmbeddedMlp& m, const float* x, float* a,
 /// The action mean (n_actions) for one actor observation (n_observation()), with the gate
 /// weights written to `gate_weights` (n_experts) when given. `scratch` holds
 /// embedded_scratch_size(n) floats, 64-byte aligned.
-CMOE_REALTIME inline void embedded_act(const EmbeddedNetwork& n, float* scratch, const float* observation, float* action,
-                                       float* gate_weights = nullptr) noexcept {
+///
+/// Gate-sparse inference: experts whose gate weight is below `gate_threshold` are not run (the
+/// others keep their weights: no renormalisation). Returns the gate weight left out, m; the
+/// action then differs from the dense one by sum over the skipped experts of w_i f_i(x), at most
+/// m max_i |f_i(x)| in every component. 0 (the default) runs every expert, bit for bit as before.
+CMOE_REALTIME inline float embedded_act(const EmbeddedNetwork& n, float* scratch, const float* observation, float* action,
+                                        float* gate_weights = nullptr, float gate_threshold = 0.0f) noexcept {
   const detail::EmbeddedScratchLayout L = detail::embedded_layout(n);
   float* a = scratch + L.a;
   float* b = scratch + L.b;
@@ -170,7 +203,12 @@ CMOE_REALTIME inline void embedded_act(const EmbeddedNetwork& n, float* scratch,
   // the experts' weighted sum, in expert order
   Eigen::Map<Vector<float>> y(sum, n.n_actions);
   y.setZero();
+  float skipped = 0.0f;
   for (Index i = 0; i < n.n_experts; ++i) {
+    if (wv(i) < gate_threshold) {  // (a NaN weight is not below: it runs, and shows in the action)
+      skipped += wv(i);
+      continue;
+    }
     const float* fi = detail::embedded_mlp(n.experts[i], x, a, b);
     Eigen::Map<const Vector<float>> f(fi, n.n_actions);
     y += wv(i) * f;
@@ -178,6 +216,7 @@ CMOE_REALTIME inline void embedded_act(const EmbeddedNetwork& n, float* scratch,
   for (Index i = 0; i < n.n_actions; ++i) action[i] = y(i);
   if (gate_weights != nullptr)
     for (Index i = 0; i < n.n_experts; ++i) gate_weights[i] = wv(i);
+  return skipped;
 }
 
 }  // namespace cmoe
