@@ -55,7 +55,8 @@ Linear<float> golden_linear(const test::Json& g) {
 }  // namespace
 
 TEST_CASE("bf16 conversion rounds to nearest even as PyTorch does, specials included") {
-  MESSAGE("reduced-precision kernels: " + std::string(reduced_precision_isa()));
+  const std::string isa = reduced_precision_isa();
+  MESSAGE("reduced-precision kernels: ", isa);
   const auto& g = test::golden("precision.json").at("bf16");
   const auto f = g.at("float_bits").get<std::vector<std::uint32_t>>();
   const auto want = g.at("bf16_bits").get<std::vector<std::uint32_t>>();
