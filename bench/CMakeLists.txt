@@ -66,6 +66,20 @@ add_executable(bench_harness bench_harness.cpp)
 target_link_libraries(bench_harness PRIVATE cmoe::cmoe cmoe_dev_options)
 target_include_directories(bench_harness PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 
+# the same with Eigen's products through OpenBLAS (EIGEN_USE_BLAS), held to one thread
+if(CMOE_OPENBLAS_LIBRARY)
+  add_executable(bench_policy_blas bench_policy.cpp ${PROJECT_SOURCE_DIR}/tests/support/alloc_counter.cpp)
+  target_link_libraries(bench_policy_blas PRIVATE cmoe::cmoe cmoe_dev_options ${CMOE_OPENBLAS_LIBRARY} ${CMAKE_DL_LIBS})
+  target_include_directories(bench_policy_blas PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests
+                             ${CMAKE_CURRENT_BINARY_DIR}/generated)
+  target_compile_definitions(bench_policy_blas PRIVATE CMOE_BENCH_HAVE_FLAGS_HEADER EIGEN_USE_BLAS CMOE_BENCH_BLAS)
+  if(TARGET cmoe_bench_torch_peer)
+    target_link_libraries(bench_policy_blas PRIVATE cmoe_bench_torch_peer)
+  else()
+    target_sources(bench_policy_blas PRIVATE common/torch_peer_none.cpp)
+  endif()
+endif()
+
 # the benchmarks' own smoke run in the test suite (a few calls: they must run and agree, their
 # figures mean nothing here)
 if(CMOE_BUILD_TESTS)

@@ -30,6 +30,10 @@
 #include <string>
 #include <vector>
 
+#if defined(CMOE_BENCH_BLAS)
+#include <dlfcn.h>
+#endif
+
 #ifdef CMOE_BENCH_HAVE_FLAGS_HEADER
 #include "bench_build_flags.hpp"
 #else
@@ -158,6 +162,11 @@ int main(int argc, char** argv) {
     return 2;
   }
   const bool pinned = cpu >= 0 && bench::pin_to_cpu(cpu);
+#if defined(CMOE_BENCH_BLAS)
+  // Eigen's products go to OpenBLAS here; one thread, as every other row
+  if (void* f = dlsym(RTLD_DEFAULT, "openblas_set_num_threads")) reinterpret_cast<void (*)(int)>(f)(1);
+  std::printf("Eigen products through BLAS (EIGEN_USE_BLAS), one thread\n");
+#endif
 
   Rng rng(1);
   const ActorCritic<float> m = make_actor_critic<float>(official_config(), rng);
@@ -303,6 +312,11 @@ int main(int argc, char** argv) {
   add("batch 1, warm", "embedded step, fp32 weights", emb(v32, 0.0f), warm_floor(cost_of(v32)), false, nullptr);
   add("batch 1, warm", "embedded step, bf16 weights", emb(v16, 0.0f), warm_floor(cost_of(v16)), false, nullptr);
   add("batch 1, warm", "embedded step, int8 weights", emb(v8, 0.0f), warm_floor(cost_of(v8)), false, nullptr);
+  // (gate-sparse rows: the floor is the dense one; what is skipped depends on the gate)
+  add("batch 1, warm", "embedded step, fp32, gate-sparse below 0.20", emb(v32, 0.2f), warm_floor(cost_of(v32)), false,
+      nullptr);
+  add("batch 1, warm", "embedded step, int8, gate-sparse below 0.20", emb(v8, 0.2f), warm_floor(cost_of(v8)), false,
+      nullptr);
 
   // ---- batch 1, cold: the caches evicted before each call ----
   bench::CacheFlusher flusher;
