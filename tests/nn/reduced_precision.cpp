@@ -204,6 +204,9 @@ TEST_CASE("the official CMoE in bf16 and int8: actions close to fp32 with fewer 
     auto ews = make_workspace(m.actors.experts[0], 1);
     Vector<double> want = Vector<double>::Zero(12);
     double mass = 0, fmax = 0;
+    int top = 0;
+    for (int e = 1; e < 5; ++e)
+      if (w[e] > w[top]) top = e;
     for (int e = 0; e < 5; ++e) {
       const Vector<float> x = [&] {
         auto ws = make_workspace(m, 1, WorkspaceKind::Inference);
@@ -212,11 +215,22 @@ TEST_CASE("the official CMoE in bf16 and int8: actions close to fp32 with fewer 
       }();
       const Vector<float> fe = forward(m.actors.experts[static_cast<std::size_t>(e)], ews, x);
       fmax = std::max(fmax, static_cast<double>(fe.cwiseAbs().maxCoeff()));
-      if (w[e] < tau) mass += w[e];
+      if (e != top && w[e] < tau) mass += w[e];
       else want += static_cast<double>(w[e]) * fe.cast<double>();
     }
     CHECK(static_cast<double>(skipped) == doctest::Approx(mass).epsilon(1e-5));
     if (skipped > 0) ++sparse_steps;
+    // a threshold above every weight still runs the top expert: w_top f_top
+    float a1[12];
+    const float left = embedded_act(f32.network, scratch.f, obs.data(), a1, nullptr, 2.0f);
+    CHECK(left == doctest::Approx(1.0 - w[top]).epsilon(1e-5));
+    {
+      auto ws = make_workspace(m, 1, WorkspaceKind::Inference);
+      build_policy_input(m, ws, obs);
+      const Vector<float> x = ws.policy_input.col(0);
+      const Vector<float> ft = forward(m.actors.experts[static_cast<std::size_t>(top)], ews, x);
+      for (int i = 0; i < 12; ++i) CHECK(a1[i] == doctest::Approx(w[top] * ft(i)).epsilon(1e-5));
+    }
     for (int i = 0; i < 12; ++i) {
       CHECK(std::abs(as[i] - want(i)) <= 1e-4 * (1.0 + std::abs(want(i))));
       CHECK(std::abs(as[i] - a[i]) <= static_cast<double>(skipped) * fmax * (1 + 1e-4) + 1e-5);

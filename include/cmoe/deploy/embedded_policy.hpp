@@ -160,7 +160,8 @@ inline const float* embedded_mlp(const EmbeddedMlp& m, const float* x, float* a,
 /// embedded_scratch_size(n) floats, 64-byte aligned.
 ///
 /// Gate-sparse inference: experts whose gate weight is below `gate_threshold` are not run (the
-/// others keep their weights: no renormalisation). Returns the gate weight left out, m; the
+/// others keep their weights: no renormalisation; the expert with the largest weight always
+/// runs). Returns the gate weight left out, m; the
 /// action then differs from the dense one by sum over the skipped experts of w_i f_i(x), at most
 /// m max_i |f_i(x)| in every component. 0 (the default) runs every expert, bit for bit as before.
 CMOE_REALTIME inline float embedded_act(const EmbeddedNetwork& n, float* scratch, const float* observation, float* action,
@@ -204,8 +205,11 @@ CMOE_REALTIME inline float embedded_act(const EmbeddedNetwork& n, float* scratch
   Eigen::Map<Vector<float>> y(sum, n.n_actions);
   y.setZero();
   float skipped = 0.0f;
+  Index top = 0;  // the expert with the largest weight always runs, whatever the threshold
+  for (Index i = 1; i < n.n_experts; ++i)
+    if (wv(i) > wv(top)) top = i;
   for (Index i = 0; i < n.n_experts; ++i) {
-    if (wv(i) < gate_threshold) {  // (a NaN weight is not below: it runs, and shows in the action)
+    if (i != top && wv(i) < gate_threshold) {  // (a NaN weight is not below: it runs, and shows in the action)
       skipped += wv(i);
       continue;
     }
