@@ -5,7 +5,7 @@
 #include "cmoe/deploy/embedded_view.hpp"
 #include "cmoe/nn/reduced_precision.hpp"
 #include "cmoe/policy/actor_critic.hpp"
-#include "support/golden.hpp"
+#include "../support/golden.hpp"
 
 #include <doctest/doctest.h>
 
