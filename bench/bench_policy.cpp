@@ -28,6 +28,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #if defined(CMOE_BENCH_BLAS)
@@ -201,6 +202,13 @@ int main(int argc, char** argv) {
               "%.1f us (FMA peak)\n\n",
               c_step.bytes * 1e-6, c_step.flops * 1e-6, c_step.bytes / bw_set * 1e-3, c_step.bytes / bw_dram * 1e-3,
               c_step.flops / peak * 1e-3);
+  std::printf("| %-22s | %10s | %10s |\n| %s | %s | %s |\n", "part (per sample)", "MB fp32", "MFLOP", std::string(22, '-').c_str(),
+              std::string(10, '-').c_str(), std::string(10, '-').c_str());
+  const std::pair<const char*, const Cost*> parts[] = {{"state estimator", &c_se},  {"terrain estimator", &c_te},
+                                                      {"gate", &c_gate},            {"one expert actor", &c_expert},
+                                                      {"policy step (5 experts)", &c_step}};
+  for (const auto& p : parts) std::printf("| %-22s | %10.3f | %10.3f |\n", p.first, p.second->bytes * 1e-6, p.second->flops * 1e-6);
+  std::printf("\n");
   const auto warm_floor = [&](const Cost& c) { return std::max(c.bytes / bw_set, c.flops / peak) * 1e-3; };
   const auto cold_floor = [&](const Cost& c) { return std::max(c.bytes / bw_dram, c.flops / peak) * 1e-3; };
 
@@ -475,6 +483,7 @@ int main(int argc, char** argv) {
     j["bandwidth_dram_gbs"] = bw_dram;
     j["step_weight_bytes"] = c_step.bytes;
     j["step_flops"] = c_step.flops;
+    for (const auto& p : parts) j["parts"].push_back({{"name", p.first}, {"weight_bytes", p.second->bytes}, {"flops", p.second->flops}});
     j["max_abs_diff_naive"] = (a_cmoe - a_naive).cwiseAbs().maxCoeff();
     j["max_abs_diff_libtorch"] = torch_diff;
     for (const ErrRow& r : errs)
