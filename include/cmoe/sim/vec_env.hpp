@@ -202,8 +202,8 @@ class SimVecEnv final : public VecEnv<S> {
       detail::prefetch_bytes(&adapters_[k + 1], sizeof(A));
       detail::prefetch_bytes(&tasks_[k + 1], sizeof(LocomotionTask<A>));
       tasks_[k + 1].prefetch();
-      for (const S* col : {&out.actor_obs(0, e + 1), &out.critic_obs(0, e + 1), &out.next_critic_obs(0, e + 1)})
-        detail::prefetch_bytes(col, sizeof(S) * static_cast<std::size_t>(out.actor_obs.rows()));
+      for (const Matrix<S>* m : {&out.actor_obs, &out.critic_obs, &out.next_critic_obs})
+        detail::prefetch_bytes(&(*m)(0, e + 1), sizeof(S) * static_cast<std::size_t>(m->rows()));
     }
     for (Index i = 0; i < spec_.n_actions; ++i) a(i) = static_cast<double>(actions(i, e));
     LocomotionTask<A>& t = tasks_[k];
