@@ -20,6 +20,7 @@ add_executable(cmoe_tests
   support/alloc_counter.cpp
   support/network_fixture.cpp
   core/rng.cpp
+  core/sincos.cpp
   core/status.cpp
   core/version.cpp
   deploy/controller.cpp

@@ -516,8 +516,10 @@ class KinematicHarness {
   Eigen::Vector3d com() const { return base_p_ + base_R_ * Eigen::Vector3d(0, 0, c_.com_height); }
 
   void forward_kinematics() {
-    leg_forward_kinematics(c_.leg, +1, &q_[0], legs_[0]);
-    leg_forward_kinematics(c_.leg, -1, &q_[6], legs_[1]);
+    double sq[12], cq[12];
+    detail::sincos_block<16>(q_.data(), 12, sq, cq);  // both legs' angles side by side
+    leg_forward_kinematics(c_.leg, +1, &sq[0], &cq[0], legs_[0]);
+    leg_forward_kinematics(c_.leg, -1, &sq[6], &cq[6], legs_[1]);
   }
 
   // the load share each foot carries (lever rule along the line between the pinned feet)

@@ -13,6 +13,7 @@
 /// G1 URDF: 0.792 and 0.784). Positive pitch swings the foot backwards (-x), positive knee
 /// folds the shank backwards, positive roll moves the foot towards +y.
 
+#include "cmoe/core/sincos.hpp"
 #include "cmoe/core/types.hpp"
 #include "cmoe/robot/description.hpp"
 
@@ -69,24 +70,24 @@ struct LegFrames {
 };
 
 namespace detail {
-inline Eigen::Matrix3d rot_x(double a) noexcept {
-  const double c = std::cos(a), s = std::sin(a);
+inline Eigen::Matrix3d rot_x(double c, double s) noexcept {
   Eigen::Matrix3d R;
   R << 1, 0, 0, 0, c, -s, 0, s, c;
   return R;
 }
-inline Eigen::Matrix3d rot_y(double a) noexcept {
-  const double c = std::cos(a), s = std::sin(a);
+inline Eigen::Matrix3d rot_y(double c, double s) noexcept {
   Eigen::Matrix3d R;
   R << c, 0, s, 0, 1, 0, -s, 0, c;
   return R;
 }
-inline Eigen::Matrix3d rot_z(double a) noexcept {
-  const double c = std::cos(a), s = std::sin(a);
+inline Eigen::Matrix3d rot_z(double c, double s) noexcept {
   Eigen::Matrix3d R;
   R << c, -s, 0, s, c, 0, 0, 0, 1;
   return R;
 }
+inline Eigen::Matrix3d rot_x(double a) noexcept { return rot_x(std::cos(a), std::sin(a)); }
+inline Eigen::Matrix3d rot_y(double a) noexcept { return rot_y(std::cos(a), std::sin(a)); }
+inline Eigen::Matrix3d rot_z(double a) noexcept { return rot_z(std::cos(a), std::sin(a)); }
 /// The rotation vector (axis times angle, the angle in [0, pi]) of rotation matrix R, as
 /// Eigen::AngleAxisd gives it. Small angles (sin < 0.1, the harness's per-step turns) sum the
 /// series of asin(s) / s to s^8 (relative error below 1e-11) instead of calling atan2; angles
@@ -105,23 +106,31 @@ inline Eigen::Vector3d rotation_log(const Eigen::Matrix3d& R) noexcept {
 }
 }  // namespace detail
 
-/// Forward kinematics of the leg on side `side` (+1 left, -1 right) from its six joint angles.
-inline void leg_forward_kinematics(const LegGeometry& g, int side, const double* q, LegFrames& f) noexcept {
-  const Eigen::Vector3d down(0, 0, -1);
+/// Forward kinematics of the leg on side `side` (+1 left, -1 right) from its six joint angles
+/// and their sines and cosines (sq[i] = sin q[i], cq[i] = cos q[i]).
+inline void leg_forward_kinematics(const LegGeometry& g, int side, const double* sq, const double* cq,
+                                   LegFrames& f) noexcept {
   const Eigen::Vector3d hip(0, side * g.hip_offset_y, -g.hip_drop);
-  const Eigen::Matrix3d R1 = detail::rot_y(q[0]);
-  const Eigen::Vector3d p_roll = hip + R1 * (down * g.hip_chain_drop);
-  const Eigen::Matrix3d R2 = R1 * detail::rot_x(q[1]);
-  const Eigen::Matrix3d R3 = R2 * detail::rot_z(q[2]);
-  f.knee = p_roll + R3 * (down * g.thigh_length);
-  const Eigen::Matrix3d R4 = R3 * detail::rot_y(q[3]);
-  f.ankle = f.knee + R4 * (down * g.shank_length);
-  const Eigen::Matrix3d R5 = R4 * detail::rot_y(q[4]);
-  f.foot = f.ankle + R5 * (down * g.ankle_length);
-  f.foot_rotation = R5 * detail::rot_x(q[5]);
+  const Eigen::Matrix3d R1 = detail::rot_y(cq[0], sq[0]);
+  const Eigen::Vector3d p_roll = hip - g.hip_chain_drop * R1.col(2);
+  const Eigen::Matrix3d R2 = R1 * detail::rot_x(cq[1], sq[1]);
+  const Eigen::Matrix3d R3 = R2 * detail::rot_z(cq[2], sq[2]);
+  f.knee = p_roll - g.thigh_length * R3.col(2);
+  const Eigen::Matrix3d R4 = R3 * detail::rot_y(cq[3], sq[3]);
+  f.ankle = f.knee - g.shank_length * R4.col(2);
+  const Eigen::Matrix3d R5 = R4 * detail::rot_y(cq[4], sq[4]);
+  f.foot = f.ankle - g.ankle_length * R5.col(2);
+  f.foot_rotation = R5 * detail::rot_x(cq[5], sq[5]);
   f.joint_point = {hip, p_roll, p_roll, f.knee, f.ankle, f.foot};
   f.joint_axis = {Eigen::Vector3d::UnitY(), R1.col(0), R2.col(2), R3.col(1), R4.col(1), R5.col(0)};
   for (std::size_t k = 0; k < 4; ++k) f.sole[k] = f.foot + f.foot_rotation * g.sole_points[k];
+}
+
+/// Forward kinematics of the leg on side `side` (+1 left, -1 right) from its six joint angles.
+inline void leg_forward_kinematics(const LegGeometry& g, int side, const double* q, LegFrames& f) noexcept {
+  double sq[6], cq[6];
+  detail::sincos_block<8>(q, 6, sq, cq);
+  leg_forward_kinematics(g, side, sq, cq, f);
 }
 
 /// Sagittal inverse kinematics: the hip pitch, knee and ankle pitch that put the foot frame at

@@ -417,7 +417,17 @@ class LocomotionTask {
   /// Hints the cache to load the heap buffers a step reads and writes (the vectorised
   /// environment calls it for environment k + 1 while it steps k: each environment's state is
   /// evicted between two of its steps once there are more than a few dozen of them).
-  void prefetch() const noexcept {
+  void prefetch(const A& adapter) const noexcept {
+    if constexpr (has_heightfield_terrain_v<A>) {
+      if (const Heightfield* hf = adapter.terrain()) {
+        // the square around the map's centre that holds the map at any yaw noise and offset
+        const ElevationMapConfig& m = c_.map;
+        const double hx = 0.5 * static_cast<double>(m.rows - 1) * m.dx, hy = 0.5 * static_cast<double>(m.cols - 1) * m.dy;
+        const double cx = m.x_min + hx, cy = m.y_min + hy, cs = std::cos(st_.heading), sn = std::sin(st_.heading);
+        detail::prefetch_region(*hf, st_.base_position.x() + cs * cx - sn * cy, st_.base_position.y() + sn * cx + cs * cy,
+                                std::hypot(hx, hy) + 0.1);
+      }
+    }
     const auto v = [](const auto& x) { detail::prefetch_bytes(x.data(), sizeof(*x.data()) * static_cast<std::size_t>(x.size())); };
     v(history_), v(heights_), v(clean_heights_), v(fresh_), v(frame_), v(r_.joints);
     v(st_.q), v(st_.qd), v(st_.qdd), v(st_.tau), v(st_.last_qd), v(st_.action), v(st_.last_action),

@@ -198,10 +198,14 @@ class SimVecEnv final : public VecEnv<S> {
 
   void step_one(Index e, const ConstMatrixRef<S>& actions, Vector<double>& a, EnvBuffers<S>& out) {
     const std::size_t k = static_cast<std::size_t>(e);
+    // two stages: the objects of environment k + 2 (so that reading their buffer pointers next
+    // time does not stall), the heap buffers and output columns of k + 1
+    if (e + 2 < c_.n_envs) {
+      detail::prefetch_bytes(&adapters_[k + 2], sizeof(A));
+      detail::prefetch_bytes(&tasks_[k + 2], sizeof(LocomotionTask<A>));
+    }
     if (e + 1 < c_.n_envs) {
-      detail::prefetch_bytes(&adapters_[k + 1], sizeof(A));
-      detail::prefetch_bytes(&tasks_[k + 1], sizeof(LocomotionTask<A>));
-      tasks_[k + 1].prefetch();
+      tasks_[k + 1].prefetch(adapters_[k + 1]);
       for (const Matrix<S>* m : {&out.actor_obs, &out.critic_obs, &out.next_critic_obs})
         detail::prefetch_bytes(&(*m)(0, e + 1), sizeof(S) * static_cast<std::size_t>(m->rows()));
     }

@@ -106,6 +106,19 @@ inline Index clamp_index(double g, Index lo, Index hi) noexcept {
   if (g >= static_cast<double>(hi)) return hi;
   return static_cast<Index>(g);
 }
+
+/// Hints the cache to load the cells within `r` metres (a square) of world (x, y): the heights a
+/// robot's map and feet read there. Non-finite or off-grid centres are clamped onto the grid.
+inline void prefetch_region(const Heightfield& h, double x, double y, double r) noexcept {
+  const Index nx = h.nx(), ny = h.ny();
+  if (nx < 2 || ny < 2 || !(r > 0)) return;
+  const double cells = r / h.horizontal_scale;
+  const Index i0 = clamp_index(h.grid_x(x) - cells, 0, nx - 1), i1 = clamp_index(h.grid_x(x) + cells + 1, 0, nx - 1);
+  const Index j0 = clamp_index(h.grid_y(y) - cells, 0, ny - 1), j1 = clamp_index(h.grid_y(y) + cells + 1, 0, ny - 1);
+  const float* H = h.heights.data();
+  for (Index j = j0; j <= j1; ++j)  // column j holds the cells along x
+    prefetch_bytes(H + j * nx + i0, sizeof(float) * static_cast<std::size_t>(i1 - i0 + 1));
+}
 }  // namespace detail
 
 /// The bilinear height at world (x, y): height_at(h, x, y, HeightReadout::Bilinear), the read-out
