@@ -4,6 +4,7 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <limits>
 
 using namespace cmoe;
 
@@ -120,4 +121,37 @@ TEST_CASE("elevation map: the stepped bilinear sampler equals the per-point read
   sample_elevation_map_bilinear(h, c, bad, b);
   CHECK(a == b);
   CHECK(b.allFinite());
+  // other map sizes (blocks of the fast path: 1 point, a partial block, several) and NaN and
+  // infinite cells, which read as the per-point read-out reads them, in both frames
+  Heightfield g = h;
+  g.heights(32, 26) = std::numeric_limits<float>::quiet_NaN();
+  g.heights(36, 26) = std::numeric_limits<float>::infinity();
+  g.heights(40, 25) = -std::numeric_limits<float>::infinity();
+  for (HeightFrame frame : {HeightFrame::Absolute, HeightFrame::RelativeToBase})
+    for (Index rows : {1, 5, 33})
+      for (Index cols : {1, 7, 21}) {
+        ElevationMapConfig m;
+        m.frame = frame;
+        m.rows = rows;
+        m.cols = cols;
+        m.dx = m.dy = 0.037;  // (no point on a cell boundary, where an infinite cell times weight 0 is NaN)
+        MapPose q;
+        q.x = 0.1;
+        q.y = 0.85;
+        q.z = 0.7;
+        q.yaw = 0.3;
+        Vector<float> u(m.size()), w(m.size());
+        sample_elevation_map_with([&](double wx, double wy) { return height_bilinear(g, wx, wy); }, m, q, u);
+        sample_elevation_map_bilinear(g, m, q, w);
+        int nonfinite = 0;  // points that read a NaN or infinite cell
+        sample_elevation_map_with([&](double wx, double wy) {
+          const float z = height_bilinear(g, wx, wy);
+          nonfinite += std::isfinite(z) ? 0 : 1;
+          return z;
+        }, m, q, u);
+        if (rows * cols >= 33 * 7) CHECK(nonfinite > 0);
+        INFO(rows << " x " << cols);
+        CHECK((u - w).cwiseAbs().maxCoeff() <= 1e-6f);
+        CHECK(w.allFinite());
+      }
 }

@@ -144,6 +144,49 @@ CMOE_REALTIME inline void sample_elevation_map_bilinear(const Heightfield& h, co
   const Index nx = h.nx(), px_max = h.nx() - 2, py_max = h.ny() - 2;
   const float* H = h.heights.data();
   const bool relative = c.frame == HeightFrame::RelativeToBase;
+  const double lift = p.z - c.base_offset, clip = c.relative_clip;
+  const double limit = 1e15;  // grid coordinates beyond this (or NaN) take the scalar path
+  const bool finite = std::abs(gx0) < limit && std::abs(gy0) < limit && std::abs(gx_ix) < 1e6 &&
+                      std::abs(gy_ix) < 1e6 && std::abs(gx_iy) < 1e6 && std::abs(gy_iy) < 1e6 &&
+                      c.rows < 1000000 && c.cols < 1000000;
+  if (finite) {
+    // blocks of 16 points in SIMD registers: grid coordinates, cells and weights, then the four
+    // reads per point, then the blend (a point's row and column from its index: (i + 0.5) / cols
+    // lies at least 0.5 / cols from an integer, far beyond rounding). Every coordinate is
+    // finite here, so min and max need no NaN rule.
+    using A = Eigen::Array<double, 16, 1>;
+    const double cols = static_cast<double>(c.cols), inv_cols = 1.0 / cols;
+    const Index n = c.size();
+    A step;
+    for (int t = 0; t < 16; ++t) step(t) = static_cast<double>(t);
+    for (Index b0 = 0; b0 < n; b0 += 16) {
+      const int m = static_cast<int>(std::min<Index>(16, n - b0));
+      const A di = step + static_cast<double>(b0);
+      const A fix = ((di + 0.5) * inv_cols).floor(), fiy = di - fix * cols;
+      const A gx = gx0 + fix * gx_ix + fiy * gx_iy, gy = gy0 + fix * gy_ix + fiy * gy_iy;
+      const A cx = gx.max(0.0).min(tx), cy = gy.max(0.0).min(ty);
+      const A px = cx.floor().min(static_cast<double>(px_max)), py = cy.floor().min(static_cast<double>(py_max));
+      const A fx = cx - px, fy = cy - py;
+      const A cell = py * static_cast<double>(nx) + px;  // exact: below 2^53
+      A h00, h10, h01, h11;
+      for (int t = 0; t < m; ++t) {
+        const float* c0 = H + static_cast<Index>(cell(t));
+        h00(t) = c0[0], h10(t) = c0[1], h01(t) = c0[nx], h11(t) = c0[nx + 1];
+      }
+      for (int t = m; t < 16; ++t) h00(t) = h10(t) = h01(t) = h11(t) = 0.0;
+      const A a = h00 * (1.0 - fx) + h10 * fx, b = h01 * (1.0 - fx) + h11 * fx;
+      const A z = (a * (1.0 - fy) + b * fy).cast<float>().cast<double>();
+      A v;
+      if (relative) {
+        const A d = lift - z;
+        v = (d == d).select(d.max(-clip).min(clip), 0.0);  // a NaN height reads 0
+      } else {
+        v = z.isFinite().select(z, 0.0);
+      }
+      for (int t = 0; t < m; ++t) out(b0 + t) = static_cast<float>(v(t));
+    }
+    return;
+  }
   for (Index ix = 0; ix < c.rows; ++ix) {
     const double fix = static_cast<double>(ix);
     for (Index iy = 0; iy < c.cols; ++iy) {
