@@ -6,6 +6,7 @@
 #include "cmoe/io/benchmark_formats.hpp"
 #include "cmoe/sim/benchmark.hpp"
 #include "cmoe/sim/vec_env.hpp"
+#include "../support/alloc_counter.hpp"
 
 #include <doctest/doctest.h>
 
@@ -91,6 +92,32 @@ TEST_CASE("a finished episode restarts: the observation is the new episode's, th
     }
   }
   CHECK(seen_truncated);  // 1 s episodes time out
+}
+
+TEST_CASE("a vectorised step allocates nothing, auto-resets included") {
+  if (!test::alloc_counting_available()) {
+    MESSAGE("allocation counting unavailable in this build (sanitizer); skipped");
+    return;
+  }
+  auto env = make_harness_vec_env<float>(small_env(6, 1));  // 1 s episodes: resets every 50 steps
+  REQUIRE(env);
+  Rng rng(3);
+  EnvBuffers<float> b;
+  env.value()->reset(rng, b);
+  Matrix<float> a(12, 6);
+  for (Index k = 0; k < a.size(); ++k) a.data()[k] = static_cast<float>(rng.uniform(-0.3, 0.3));
+  env.value()->step(a, rng, b);  // (the first step sizes nothing more, but warm up anyway)
+  long allocations = 0, ends = 0;
+  {
+    test::AllocationWindow w;
+    for (int s = 0; s < 120; ++s) {
+      env.value()->step(a, rng, b);
+      for (Index e = 0; e < 6; ++e) ends += b.terminated[static_cast<std::size_t>(e)] || b.truncated[static_cast<std::size_t>(e)];
+    }
+    allocations = w.count();
+  }
+  CHECK(ends >= 6);
+  CHECK(allocations == 0);
 }
 
 TEST_CASE("the curriculum demotes robots that do not walk") {

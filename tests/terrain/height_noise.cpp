@@ -4,6 +4,7 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <vector>
 
 using namespace cmoe;
 
@@ -64,6 +65,31 @@ TEST_CASE("salt and pepper: the authors' fixed count, and flat ground with a min
   apply_salt_pepper(flat, 11, 7, c, 1.0, rng);
   CHECK_FALSE(flat.isZero());
   CHECK(flat.cwiseAbs().maxCoeff() <= 0.1f + 1e-6f);
+}
+
+TEST_CASE("salt and pepper, fixed count: every point is as likely, up and down n each, on small and large maps") {
+  for (Index count : {4, 20}) {  // 2n = 8 of 77 (drawn point by point); 40 of 77 (shuffled)
+    HeightNoiseConfig c = authors_height_noise();
+    c.salt_pepper_count = count;
+    Rng rng(11);
+    const int trials = 20000;
+    std::vector<int> hits(77, 0);
+    for (int t = 0; t < trials; ++t) {
+      Vector<float> m = step_map(11, 7);
+      const Vector<float> clean = m;
+      REQUIRE(apply_salt_pepper(m, 11, 7, c, 0.0, rng) == 2 * count);
+      Index up = 0, down = 0;
+      for (Index i = 0; i < m.size(); ++i) {
+        if (m(i) > clean(i)) ++up, ++hits[static_cast<std::size_t>(i)];
+        if (m(i) < clean(i)) ++down, ++hits[static_cast<std::size_t>(i)];
+      }
+      REQUIRE(up == count);
+      REQUIRE(down == count);
+    }
+    // each point is hit with probability 2n / 77: binomial counts within 5 sigma
+    const double p = 2.0 * static_cast<double>(count) / 77.0, mean = trials * p, sd = std::sqrt(trials * p * (1 - p));
+    for (int h : hits) CHECK(std::abs(h - mean) < 5 * sd);
+  }
 }
 
 TEST_CASE("noise intensity grows with difficulty") {

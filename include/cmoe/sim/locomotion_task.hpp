@@ -184,6 +184,8 @@ class LocomotionTask {
     lag_ = std::vector<Vector<float>>(static_cast<std::size_t>(std::max<Index>(1, c_.height_noise.delay_frames + 1)),
                                       Vector<float>::Zero(layout_.n_heights));
     a_q_ = Vector<double>::Zero(n);
+    reset_q_ = Vector<double>::Zero(n);
+    reset_spec_.q = Vector<double>::Zero(n);
     a_qd_ = Vector<double>::Zero(n);
     a_tau_ = Vector<double>::Zero(n);
     cmd_ = JointCommand::zeros(n);
@@ -230,18 +232,17 @@ class LocomotionTask {
     ep_ = spec;
     steps_ = 0;
     const Index n = r_.n_joints();
-    ResetSpec rs;
+    ResetSpec& rs = reset_spec_;  // (members: an auto-reset allocates nothing)
     rs.x = spec.x;
     rs.y = spec.y;
     rs.yaw = spec.yaw;
-    Vector<double> q(n);
+    Vector<double>& q = reset_q_;
     for (Index i = 0; i < n; ++i) {
       const JointSpec& j = r_.joints[static_cast<std::size_t>(i)];
       double s = 1.0;
       if (c_.randomization.enabled) s = rng.uniform(c_.randomization.initial_q_scale_min, c_.randomization.initial_q_scale_max);
       q(i) = std::clamp(j.default_position * s, j.lower, j.upper);
     }
-    rs.q = Vector<double>(n);
     remap_.invert(q, rs.q);
     if constexpr (detail::has_set_payload<A>::value) {
       const double kg = c_.randomization.enabled ? rng.uniform(c_.randomization.payload_min, c_.randomization.payload_max) : 0.0;
@@ -613,7 +614,8 @@ class LocomotionTask {
   Vector<float> history_, heights_, clean_heights_, fresh_;
   std::vector<Vector<float>> lag_;
   std::size_t lag_head_ = 0;
-  Vector<double> a_q_, a_qd_, a_tau_, prev_targets_, targets_;
+  Vector<double> a_q_, a_qd_, a_tau_, prev_targets_, targets_, reset_q_;
+  ResetSpec reset_spec_;
   JointCommand cmd_, adapter_command_;
   std::vector<bool> last_contact_;
   std::vector<double> penalised_;

@@ -87,6 +87,7 @@ class SimVecEnv final : public VecEnv<S> {
     }
     const Index n_obs = tasks_.front().layout().actor_size, n_critic = tasks_.front().layout().critic_size;
     spec_ = EnvSpec{c_.n_envs, n_obs, n_critic, robot_.n_joints()};
+    action_scratch_.assign(static_cast<std::size_t>(std::max<Index>(1, c_.threads)), Vector<double>(spec_.n_actions));
   }
 
   EnvSpec spec() const override { return spec_; }
@@ -106,22 +107,22 @@ class SimVecEnv final : public VecEnv<S> {
     (void)rng;
     CMOE_ASSERT(actions.rows() == spec_.n_actions && actions.cols() == c_.n_envs, "SimVecEnv::step: actions shape");
     ensure(out);
-    auto work = [&](Index lo, Index hi) {
-      Vector<double> a(spec_.n_actions);
+    auto work = [&](Index t, Index lo, Index hi) {
+      Vector<double>& a = action_scratch_[static_cast<std::size_t>(t)];  // (one per thread)
       for (Index e = lo; e < hi; ++e) step_one(e, actions, a, out);
     };
     const Index T = std::min(c_.threads, c_.n_envs);
     if (T <= 1) {
-      work(0, c_.n_envs);
+      work(0, 0, c_.n_envs);
       return;
     }
     std::vector<std::thread> pool;
     const Index chunk = (c_.n_envs + T - 1) / T;
     for (Index t = 1; t < T; ++t) {
       const Index lo = t * chunk, hi = std::min(c_.n_envs, lo + chunk);
-      if (lo < hi) pool.emplace_back(work, lo, hi);
+      if (lo < hi) pool.emplace_back(work, t, lo, hi);
     }
-    work(0, std::min(c_.n_envs, chunk));
+    work(0, 0, std::min(c_.n_envs, chunk));
     for (auto& th : pool) th.join();
   }
 
@@ -232,6 +233,7 @@ class SimVecEnv final : public VecEnv<S> {
   std::vector<A> adapters_;
   std::vector<LocomotionTask<A>> tasks_;
   std::vector<Rng> rngs_;
+  std::vector<Vector<double>> action_scratch_;  ///< the actions of one environment, per thread
   std::vector<Index> levels_, columns_;
   EnvSpec spec_;
 };

@@ -32,7 +32,8 @@
 #include "cmoe/core/status.hpp"
 #include "cmoe/core/types.hpp"
 
-#include <algorithm>  // max, min, clamp
+#include <algorithm>  // max, min, clamp, find
+#include <array>      // array
 #include <cmath>      // isfinite, lround
 #include <cstdint>    // uint64_t
 #include <deque>      // deque
@@ -139,8 +140,9 @@ inline Index apply_salt_pepper(VectorRef<float> map, Index rows, Index cols, con
                                double difficulty, Rng& rng) {
   CMOE_ASSERT(map.size() == rows * cols, "apply_salt_pepper: map size");
   if (c.salt_pepper == SaltPepperMode::None || map.size() == 0) return 0;
-  const Vector<float> clean = map;
-  const float map_hi = clean.maxCoeff(), map_lo = clean.minCoeff();
+  // the local windows read the map before any replacement: a copy, only when there are windows
+  const Vector<float> clean = c.local_window > 0 ? Vector<float>(map) : Vector<float>();
+  const float map_hi = map.maxCoeff(), map_lo = map.minCoeff();
   auto replace = [&](Index idx, bool up) {
     float hi = map_hi, lo = map_lo;
     if (c.local_window > 0)
@@ -163,8 +165,26 @@ inline Index apply_salt_pepper(VectorRef<float> map, Index rows, Index cols, con
     }
     return n;
   }
-  // FixedCount: 2n distinct points, the first n up
+  // FixedCount: 2n distinct points, the first n up, each subset equally likely. A few points:
+  // drawn and redrawn while they repeat one already taken (no allocation); many: a partial
+  // Fisher-Yates shuffle of all indices.
   const Index count = std::min<Index>(2 * c.salt_pepper_count, map.size());
+  constexpr Index few = 32;
+  if (count <= few && 4 * count <= map.size()) {
+    std::array<Index, few> taken{};
+    for (Index i = 0; i < count; ++i) {
+      Index j = 0;
+      bool repeat = true;
+      while (repeat) {
+        j = static_cast<Index>(rng.uniform_int(static_cast<std::uint64_t>(map.size())));
+        repeat = std::find(taken.begin(), taken.begin() + i, j) != taken.begin() + i;
+      }
+      taken[static_cast<std::size_t>(i)] = j;
+      replace(j, i < c.salt_pepper_count);
+      ++n;
+    }
+    return n;
+  }
   std::vector<Index> idx(static_cast<std::size_t>(map.size()));
   for (Index i = 0; i < map.size(); ++i) idx[static_cast<std::size_t>(i)] = i;
   for (Index i = 0; i < count; ++i) {  // partial Fisher-Yates
