@@ -20,6 +20,7 @@ option(CMOE_UNITY_TESTS "Build the unit tests as one translation unit per test d
 option(CMOE_EXTERNAL_TESTS "Test the packaging (consumer projects) and the Python tools" ON)
 option(CMOE_NATIVE "Compile cmoe's own tests, benchmarks and tools with -march=native" ON)
 option(CMOE_BENCH_TORCH "Run LibTorch as bench_policy's peer when CMake finds it" ON)
+option(CMOE_WITH_MUJOCO "Build the MuJoCo adapter's tests, benchmark and tools when CMake finds MuJoCo" ON)
 option(CMOE_WERROR "Treat warnings as errors in cmoe's own targets" OFF)
 set(CMOE_SANITIZE "" CACHE STRING "Sanitizers for cmoe's own targets, e.g. address,undefined")
 
@@ -31,6 +32,31 @@ include(GNUInstallDirs)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.9 REQUIRED)
+
+# ---- MuJoCo (optional): sim/mujoco_adapter.hpp's tests, benchmark and tools ----
+# Debian's MuJoCo 2.2.2 package names /usr/include/libqhull_r/ among its include directories;
+# without libqhull-dev that directory is missing and any target linking it fails to generate,
+# so the adapter is switched off with a message instead.
+set(CMOE_HAS_MUJOCO OFF)
+if(CMOE_WITH_MUJOCO)
+  find_package(mujoco QUIET)
+  if(TARGET mujoco::mujoco)
+    get_target_property(_cmoe_mj_include mujoco::mujoco INTERFACE_INCLUDE_DIRECTORIES)
+    set(CMOE_HAS_MUJOCO ON)
+    foreach(dir IN LISTS _cmoe_mj_include)
+      if(NOT EXISTS "${dir}")
+        set(CMOE_HAS_MUJOCO OFF)
+        message(STATUS "cmoe: MuJoCo's package needs ${dir}, which is missing (Debian: libqhull-dev); "
+                       "the MuJoCo adapter's tests are off")
+      endif()
+    endforeach()
+    if(CMOE_HAS_MUJOCO)
+      message(STATUS "cmoe: MuJoCo ${mujoco_VERSION} found: the MuJoCo adapter's tests and benchmark are on")
+    endif()
+  else()
+    message(STATUS "cmoe: MuJoCo not found (Debian: libmujoco-dev libqhull-dev): the MuJoCo adapter's tests are off")
+  endif()
+endif()
 
 # ---- the library: header-only INTERFACE target ----
 add_library(cmoe INTERFACE)

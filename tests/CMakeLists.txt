@@ -60,6 +60,7 @@ add_executable(cmoe_tests
   rl/runner.cpp
   sim/kinematic_harness.cpp
   sim/locomotion_task.cpp
+  sim/mujoco_model.cpp
   sim/scripted_gait.cpp
   sim/vec_env.cpp
   terrain/elevation_map.cpp
@@ -136,6 +137,13 @@ if(TARGET cmoe_benchmark)
   set_tests_properties(tool_cmoe_benchmark_bad_model PROPERTIES WILL_FAIL TRUE)
 endif()
 
+# ---- the MuJoCo adapter: the contract checks, kinematics, heightfield, parity with the harness ----
+if(CMOE_HAS_MUJOCO)
+  add_executable(cmoe_tests_mujoco main.cpp sim/mujoco_adapter.cpp)
+  target_link_libraries(cmoe_tests_mujoco PRIVATE cmoe::cmoe cmoe_dev_options doctest::doctest mujoco::mujoco)
+  doctest_discover_tests(cmoe_tests_mujoco)
+endif()
+
 # ---- Eigen's own allocation guard on the real-time paths ----
 add_executable(cmoe_tests_no_malloc realtime/no_malloc.cpp)
 target_link_libraries(cmoe_tests_no_malloc PRIVATE cmoe::cmoe cmoe_dev_options doctest::doctest)
@@ -146,6 +154,10 @@ add_test(NAME no_malloc COMMAND cmoe_tests_no_malloc)
 if(CMOE_HEADER_CHECK)
 file(GLOB_RECURSE CMOE_PUBLIC_HEADERS RELATIVE ${PROJECT_SOURCE_DIR}/include
      CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/include/cmoe/*.hpp)
+# (the MuJoCo adapter needs MuJoCo's headers: checked only where MuJoCo is found)
+if(NOT CMOE_HAS_MUJOCO)
+  list(FILTER CMOE_PUBLIC_HEADERS EXCLUDE REGEX "cmoe/sim/mujoco_adapter\\.hpp$")
+endif()
 set(CMOE_HEADER_SOURCES "")
 foreach(header IN LISTS CMOE_PUBLIC_HEADERS)
   string(MAKE_C_IDENTIFIER ${header} id)
@@ -164,6 +176,9 @@ endforeach()
 # part of the default build: a header that misses an include fails the build itself
 add_library(cmoe_header_check OBJECT ${CMOE_HEADER_SOURCES})
 target_link_libraries(cmoe_header_check PRIVATE cmoe::cmoe cmoe_dev_options)
+if(CMOE_HAS_MUJOCO)
+  target_link_libraries(cmoe_header_check PRIVATE mujoco::mujoco)
+endif()
 # what is checked is that each header compiles, not its code: no optimisation
 target_compile_options(cmoe_header_check PRIVATE -O0)
 endif()

@@ -219,7 +219,7 @@ int main(int argc, char** argv) {
   // the policy thread
   std::thread policy([&] {
     StateMsg s;
-    bool have = false;
+    bool have = false, injected = false;
     std::array<float, kHeights> heights{};
     cmoe::Measurement m;
     Clock::time_point next = t0;
@@ -240,7 +240,10 @@ int main(int argc, char** argv) {
         cmoe::sample_elevation_map(*field, spec.map, mp, hv);
         m.angular_velocity = Eigen::Vector3d(s.gyro[0], s.gyro[1], s.gyro[2]);
         m.quat_wxyz = Eigen::Vector4d(s.quat[0], s.quat[1], s.quat[2], s.quat[3]);
-        if (inject_at >= 0 && s.time >= inject_at && s.time < inject_at + policy_dt) s.q[2] = std::nan("");  // a bad encoder reading
+        if (inject_at >= 0 && !injected && s.time >= inject_at) {  // a bad encoder reading, once
+          s.q[2] = std::nan("");
+          injected = true;
+        }
         m.joint_positions = s.q.data();
         m.joint_velocities = s.qd.data();
         m.command = Eigen::Vector3d(speed, 0, 0);

@@ -1,0 +1,229 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The MuJoCo adapter (built when CMake finds MuJoCo): the behaviour checks every adapter runs,
+// on a plane and on curriculum terrain; the model's kinematics against the harness's leg
+// kinematics; its heightfield against the cmoe heightfield at the cell corners (MuJoCo's rays);
+// the standing weight on the feet; illegal contacts; the payload; the observation parity with
+// the harness (the same robot state gives the same 527 + 128 observations).
+
+#include "cmoe/sim/adapter_checks.hpp"
+#include "cmoe/sim/kinematic_harness.hpp"
+#include "cmoe/sim/locomotion_task.hpp"
+#include "cmoe/sim/mujoco_adapter.hpp"
+#include "cmoe/terrain/generators.hpp"
+
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <memory>
+
+using namespace cmoe;
+
+namespace {
+std::shared_ptr<const Heightfield> runway(TerrainType t, double difficulty, std::uint64_t seed) {
+  Rng rng(seed);
+  return std::make_shared<const Heightfield>(make_runway(t, difficulty, rng).field);
+}
+
+MujocoAdapter make(std::shared_ptr<const Heightfield> terrain, const MujocoAdapterConfig& c = {}) {
+  Result<MujocoAdapter> a = MujocoAdapter::create(std::move(terrain), c);
+  REQUIRE_MESSAGE(a, (a ? std::string() : a.error().message()));
+  return std::move(a).value();
+}
+
+JointCommand hold_default(const RobotDescription& r) {
+  JointCommand c = JointCommand::zeros(12);
+  for (Index i = 0; i < 12; ++i) {
+    const JointSpec& j = r.joints[static_cast<std::size_t>(i)];
+    c.q(i) = j.default_position;
+    c.kp(i) = j.kp;
+    c.kd(i) = j.kd;
+  }
+  return c;
+}
+
+Eigen::Vector3d body_pos(const MujocoAdapter& a, const char* name) {
+  const int b = mj_name2id(a.model(), mjOBJ_BODY, name);
+  REQUIRE(b >= 0);
+  return Eigen::Vector3d(a.data()->xpos[3 * b], a.data()->xpos[3 * b + 1], a.data()->xpos[3 * b + 2]);
+}
+}  // namespace
+
+static_assert(check_simulator_adapter<MujocoAdapter>(), "the MuJoCo adapter implements the contract");
+static_assert(has_heightfield_terrain_v<MujocoAdapter>, "and exposes its heightfield");
+
+TEST_CASE("MuJoCo adapter: the behaviour checks pass on a plane and on curriculum runways") {
+  MujocoAdapter plane = make(nullptr);
+  const Status s0 = check_adapter(plane, g1_description());
+  CHECK_MESSAGE(s0, (s0 ? std::string() : s0.message()));
+  for (TerrainType t : {TerrainType::Flat, TerrainType::Slope, TerrainType::StairsUp}) {
+    MujocoAdapter a = make(runway(t, 0.4, 3));
+    AdapterCheckOptions o;
+    o.x = 1.0;  // on the start platform
+    o.y = 1.5;
+    const Status s = check_adapter(a, g1_description(), o);
+    INFO(to_string(t));
+    CHECK_MESSAGE(s, (s ? std::string() : s.message()));
+  }
+}
+
+TEST_CASE("MuJoCo adapter: the model's kinematics equal the harness's leg kinematics") {
+  MujocoAdapter a = make(nullptr);
+  const LegGeometry g = a.config().leg;
+  Rng rng(5);
+  for (int trial = 0; trial < 20; ++trial) {
+    ResetSpec rs;
+    rs.q = Vector<double>(12);
+    for (Index i = 0; i < 12; ++i) {
+      const JointSpec& j = a.config().robot.joints[static_cast<std::size_t>(i)];
+      rs.q(i) = rng.uniform(std::max(j.lower, -1.2), std::min(j.upper, 1.2));
+    }
+    a.reset(rs);  // (the joints within their limits: all of these are)
+    const BasePose p = a.base_pose();
+    const Eigen::Matrix3d R = rotation_wxyz(p.quat_wxyz);
+    for (int side = 0; side < 2; ++side) {
+      LegFrames f;
+      leg_forward_kinematics(g, side == 0 ? +1 : -1, rs.q.data() + 6 * side, f);
+      const std::string s = side == 0 ? "left" : "right";
+      const auto in_base = [&](const char* body) { return Eigen::Vector3d(R.transpose() * (body_pos(a, (s + body).c_str()) - p.position)); };
+      CHECK((in_base("_knee_link") - f.knee).norm() < 1e-9);
+      CHECK((in_base("_ankle_pitch_link") - f.ankle).norm() < 1e-9);
+      CHECK((in_base("_ankle_roll_link") - f.foot).norm() < 1e-9);
+      const FootContact fc = a.foot(side);
+      CHECK((R.transpose() * rotation_wxyz(fc.quat_wxyz) - f.foot_rotation).norm() < 1e-9);
+      for (std::size_t k = 0; k < 4; ++k) CHECK((R.transpose() * (fc.sole_points[k] - p.position) - f.sole[k]).norm() < 1e-9);
+    }
+  }
+}
+
+TEST_CASE("MuJoCo adapter: its heightfield is the cmoe heightfield at the cell corners") {
+  const auto hf = runway(TerrainType::StairsUp, 0.6, 7);
+  MujocoAdapter a = make(hf);
+  Rng rng(9);
+  int checked = 0;
+  for (int k = 0; k < 200; ++k) {
+    const Index i = 1 + static_cast<Index>(rng.uniform_int(static_cast<std::uint64_t>(hf->nx() - 2)));
+    const Index j = 1 + static_cast<Index>(rng.uniform_int(static_cast<std::uint64_t>(hf->ny() - 2)));
+    const mjtNum from[3] = {hf->world_x(i), hf->world_y(j), 10.0}, down[3] = {0, 0, -1};
+    int geom = -1;
+    const mjtNum d = mj_ray(a.model(), a.data(), from, down, nullptr, 1, -1, &geom);
+    if (d < 0) continue;
+    ++checked;
+    const double want = static_cast<double>(hf->heights(i, j));
+    CHECK(std::abs((10.0 - d) - want) < 2e-4);  // MuJoCo keeps the data as floats in [0, 1]
+    CHECK(std::abs(a.terrain_height(hf->world_x(i), hf->world_y(j)) - want) < 1e-6);
+  }
+  CHECK(checked > 150);
+}
+
+TEST_CASE("MuJoCo adapter: standing puts the robot's weight on its feet at the default pose's height") {
+  MujocoAdapter a = make(nullptr);
+  const RobotDescription r = g1_description();
+  CHECK(std::abs(a.mass() - r.mass) < 1e-9);
+  CHECK(std::abs(a.base_pose().position.z() - 0.784) < 0.01);  // the G1's 0.784 m
+  a.set_joint_command(hold_default(r));
+  double worst = 0;
+  for (int s = 0; s < 60; ++s) {  // 0.3 s: before the unbalanced pose tips over
+    a.step();
+    if (s < 20) continue;
+    const double fz = a.foot(0).contact_force.z() + a.foot(1).contact_force.z();
+    worst = std::max(worst, std::abs(fz / (a.mass() * 9.81) - 1.0));
+    CHECK(a.foot(0).contact);
+    CHECK(a.foot(1).contact);
+    CHECK(a.illegal_contacts() == 0);
+  }
+  CHECK(worst < 0.05);
+  // the left and right feet carry the same share on a symmetric stance
+  CHECK(std::abs(a.foot(0).contact_force.z() - a.foot(1).contact_force.z()) < 1.0);
+  // a payload is carried too
+  a.set_payload(10.0);
+  a.reset(ResetSpec{});
+  a.set_joint_command(hold_default(r));
+  for (int s = 0; s < 40; ++s) a.step();
+  CHECK(std::abs(a.mass() - (r.mass + 10.0)) < 1e-9);
+  CHECK(std::abs((a.foot(0).contact_force.z() + a.foot(1).contact_force.z()) / (a.mass() * 9.81) - 1.0) < 0.05);
+}
+
+TEST_CASE("MuJoCo adapter: a robot that falls has illegal contacts, and bad inputs leave it finite") {
+  MujocoAdapter a = make(nullptr);
+  const RobotDescription r = g1_description();
+  JointCommand limp = JointCommand::zeros(12);  // no torque: it collapses
+  a.set_joint_command(limp);
+  Index most = 0;
+  for (int s = 0; s < 400; ++s) {
+    a.step();
+    most = std::max(most, a.illegal_contacts());
+  }
+  CHECK(most >= 1);
+  CHECK(a.base_pose().position.z() < 0.4);
+  // NaN and wrong-size commands, a NaN force: ignored
+  a.reset(ResetSpec{});
+  a.set_joint_command(hold_default(r));
+  JointCommand nan = hold_default(r);
+  nan.kp(3) = std::nan("");
+  a.set_joint_command(nan);
+  a.set_joint_command(JointCommand::zeros(11));
+  a.apply_base_force(Eigen::Vector3d(std::nan(""), 0, 0));
+  ResetSpec bad;
+  bad.x = std::nan("");
+  bad.q = Vector<double>::Constant(12, std::nan(""));
+  a.reset(bad);
+  for (int s = 0; s < 20; ++s) a.step();
+  CHECK(a.base_pose().position.allFinite());
+  CHECK(std::abs(a.base_pose().position.z() - 0.784) < 0.02);  // still standing: the commands were ignored
+  CHECK(a.divergences() == 0);
+}
+
+TEST_CASE("MuJoCo adapter: a push moves the base, and the bad configs are refused with the field named") {
+  MujocoAdapter a = make(nullptr);
+  a.set_joint_command(hold_default(g1_description()));
+  a.apply_base_force(Eigen::Vector3d(0, 2000, 0));  // one physics step of 2 kN sideways
+  a.step();
+  for (int s = 0; s < 5; ++s) a.step();
+  CHECK(a.base_twist().linear.y() > 0.1);
+  MujocoAdapterConfig c;
+  c.substeps = 0;
+  CHECK_FALSE(MujocoAdapter::create(nullptr, c));
+  c = MujocoAdapterConfig{};
+  c.model.timestep = -1;
+  Result<MujocoAdapter> e = MujocoAdapter::create(nullptr, c);
+  REQUIRE_FALSE(e);
+  CHECK(e.error().message().find("timestep") != std::string::npos);
+  c = MujocoAdapterConfig{};
+  c.robot.joints.pop_back();
+  CHECK_FALSE(MujocoAdapter::create(nullptr, c));
+}
+
+TEST_CASE("MuJoCo adapter: the same robot state gives the harness's observations") {
+  // both adapters on the same runway, reset to the same joints and place; the task's
+  // observations at the reset (history, heights, critic) and after one zero-velocity read
+  const auto hf = runway(TerrainType::Flat, 0.0, 2);  // level ground: both place the base alike
+  MujocoAdapter mj = make(hf);
+  KinematicHarness kh;
+  REQUIRE(kh.set_terrain(hf));
+  TaskConfig tc;
+  tc.randomization.enabled = false;
+  LocomotionTask<MujocoAdapter> tm(tc, g1_description());
+  LocomotionTask<KinematicHarness> th(tc, g1_description());
+  REQUIRE(tm.bind(mj));
+  REQUIRE(th.bind(kh));
+  EpisodeSpec sp;
+  sp.x = 2.0;
+  sp.y = 1.5;
+  sp.yaw = 0.3;
+  sp.terrain = TerrainType::Flat;
+  Rng r1(17), r2(17);
+  tm.reset(mj, sp, r1);
+  th.reset(kh, sp, r2);
+  CHECK((mj.base_pose().position - kh.base_pose().position).norm() < 1e-6);
+  const ObservationLayout& L = tm.layout();
+  Vector<float> am(L.actor_size), ah(L.actor_size), cm(L.critic_size), ch(L.critic_size);
+  tm.actor_observation(am);
+  th.actor_observation(ah);
+  tm.critic_observation(cm);
+  th.critic_observation(ch);
+  CHECK(L.actor_size == 527);
+  CHECK(L.critic_size == 128);
+  CHECK((am - ah).cwiseAbs().maxCoeff() < 1e-5f);
+  CHECK((cm - ch).cwiseAbs().maxCoeff() < 1e-5f);
+  CHECK(am.cwiseAbs().maxCoeff() > 0.0f);
+}
