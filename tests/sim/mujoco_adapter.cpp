@@ -227,3 +227,41 @@ TEST_CASE("MuJoCo adapter: the same robot state gives the harness's observations
   CHECK((cm - ch).cwiseAbs().maxCoeff() < 1e-5f);
   CHECK(am.cwiseAbs().maxCoeff() > 0.0f);
 }
+
+TEST_CASE("MuJoCo adapter: a vectorised environment on one shared model steps, resets and stays finite") {
+  SimVecEnvConfig c;
+  c.n_envs = 4;
+  c.curriculum.n_levels = 2;
+  c.curriculum.max_init_level = 1;
+  c.tile.length = 4;
+  c.tile.width = 4;
+  c.tile.start_platform = 1.0;
+  c.spawn_noise = 0.4;
+  c.task.episode_seconds = 0.4;  // 20 steps: auto-resets within the run
+  auto env = make_mujoco_vec_env<float>(c);
+  REQUIRE(env);
+  SimVecEnv<float, MujocoAdapter>& e = *env.value();
+  CHECK(&e.adapter(0).shared_model() == &e.adapter(3).shared_model());
+  CHECK(e.spec().n_actor_obs == 527);
+  CHECK(e.spec().n_critic_obs == 128);
+  Rng rng(1);
+  EnvBuffers<float> b;
+  e.reset(rng, b);
+  Matrix<float> a = Matrix<float>::Zero(12, 4);
+  Index ends = 0;
+  for (int s = 0; s < 50; ++s) {
+    e.step(a, rng, b);
+    CHECK(b.actor_obs.allFinite());
+    CHECK(b.critic_obs.allFinite());
+    CHECK(b.reward.allFinite());
+    for (Index k = 0; k < 4; ++k) ends += b.terminated[static_cast<std::size_t>(k)] || b.truncated[static_cast<std::size_t>(k)];
+  }
+  CHECK(ends >= 4);
+  // bad configs come back as errors
+  SimVecEnvConfig bad = c;
+  bad.n_envs = 0;
+  CHECK_FALSE(make_mujoco_vec_env<float>(bad));
+  MujocoAdapterConfig mbad;
+  mbad.model.friction = -1;
+  CHECK_FALSE(make_mujoco_vec_env<float>(c, mbad));
+}

@@ -35,6 +35,7 @@
 #include "cmoe/sim/adapter.hpp"
 #include "cmoe/sim/leg_kinematics.hpp"
 #include "cmoe/sim/mujoco_model.hpp"
+#include "cmoe/sim/vec_env.hpp"
 #include "cmoe/terrain/heightfield.hpp"
 
 #include <mujoco/mujoco.h>
@@ -475,5 +476,31 @@ class MujocoAdapter {
   std::vector<double> saved_qpos_, saved_qvel_, saved_act_, saved_warm_;
   double saved_time_ = 0;
 };
+
+/// The vectorised locomotion environment on MuJoCo: every environment an adapter on one
+/// shared model of the environment's curriculum grid. Errors name a bad config.
+template <class S>
+Result<std::unique_ptr<SimVecEnv<S, MujocoAdapter>>> make_mujoco_vec_env(const SimVecEnvConfig& c,
+                                                                         const MujocoAdapterConfig& m = {}) {
+  if (Status s = validate(c); !s) return s.error();
+  if (Status s = validate(m); !s) return s.error();
+  // the model on a small field first: whatever MuJoCo refuses is refused here, as an error
+  if (Result<std::shared_ptr<const MujocoModel>> probe = MujocoModel::create(
+          std::make_shared<const Heightfield>(make_heightfield(8, 8, c.tile.horizontal_scale)), m);
+      !probe)
+    return probe.error();
+  std::shared_ptr<const MujocoModel> shared;
+  auto factory = [&shared, m](std::shared_ptr<const Heightfield> terrain) {
+    if (!shared || shared->terrain() != terrain) {
+      Result<std::shared_ptr<const MujocoModel>> w = MujocoModel::create(std::move(terrain), m);
+      CMOE_ASSERT(w, "make_mujoco_vec_env: the grid's model");
+      shared = std::move(w).value();
+    }
+    Result<MujocoAdapter> a = MujocoAdapter::create(shared);
+    CMOE_ASSERT(a, "make_mujoco_vec_env: an adapter");
+    return std::move(a).value();
+  };
+  return std::unique_ptr<SimVecEnv<S, MujocoAdapter>>(new SimVecEnv<S, MujocoAdapter>(c, m.robot, factory));
+}
 
 }  // namespace cmoe
