@@ -135,6 +135,13 @@ if(TARGET cmoe_benchmark)
   add_test(NAME tool_cmoe_benchmark_bad_model
            COMMAND cmoe_benchmark ${CMOE_TEST_TMP_DIR}/no_such_model.json)
   set_tests_properties(tool_cmoe_benchmark_bad_model PROPERTIES WILL_FAIL TRUE)
+  if(CMOE_HAS_MUJOCO)
+    add_test(NAME tool_cmoe_benchmark_mujoco
+             COMMAND cmoe_benchmark --controller zero --sim both --robots 4 --seconds 2 --terrains flat,gap
+                     --json ${CMOE_TEST_TMP_DIR}/benchmark_mujoco.json)
+    add_test(NAME tool_cmoe_benchmark_mujoco_scripted COMMAND cmoe_benchmark --controller aware --sim mujoco)
+    set_tests_properties(tool_cmoe_benchmark_mujoco_scripted PROPERTIES WILL_FAIL TRUE)
+  endif()
 endif()
 
 # ---- the MuJoCo adapter: the contract checks, kinematics, heightfield, parity with the harness ----

@@ -3,15 +3,21 @@
 // built-in controller (zero: the default pose held; scripted: the scripted flat-ground gait at
 // the physics rate; aware: the scripted gait with its terrain-aware footholds and swing); MODEL
 // is an actor-critic file or a policy file (its spec and test vector are checked);
-// prints the paper-style table and writes it as JSON.
+// prints the paper-style table and writes it as JSON. `--sim mujoco` runs it in MuJoCo instead
+// (when built with MuJoCo; model files and the zero action), `--sim both` in both and prints
+// how the two agree robot by robot (same runways, spawn points and random streams).
 //
-//   cmoe_benchmark (MODEL | --controller zero|scripted|aware) [--robots N] [--difficulty D] [--terrains a,b,..]
+//   cmoe_benchmark (MODEL | --controller zero|scripted|aware) [--sim harness|mujoco|both]
+//                  [--robots N] [--difficulty D] [--terrains a,b,..]
 //                  [--seconds S] [--speed V] [--variants K] [--threads T] [--seed S]
 //                  [--tilt-limit RAD] [--no-noise] [--randomization] [--harness NAME=VALUE]... [--json FILE]
 // (--harness: a HarnessConfig parameter, cmoe::set_harness_parameter's names; for sweeps)
 
 #include "cmoe/io.hpp"
 #include "cmoe/sim.hpp"
+#if defined(CMOE_TOOLS_HAVE_MUJOCO)
+#include "cmoe/sim/mujoco_adapter.hpp"
+#endif
 
 #include <chrono>
 #include <cstdio>
@@ -25,7 +31,8 @@ namespace {
 
 int usage() {
   std::fprintf(stderr,
-               "usage: cmoe_benchmark (MODEL | --controller zero|scripted|aware) [--robots N] [--difficulty D]\n"
+               "usage: cmoe_benchmark (MODEL | --controller zero|scripted|aware) [--sim harness|mujoco|both]\n"
+               "         [--robots N] [--difficulty D]\n"
                "         [--terrains flat,slope,stairs_up,stairs_down,discrete,gap,hurdle,mix1,mix2]\n"
                "         [--seconds S] [--speed V] [--variants K] [--threads T] [--seed S]\n"
                "         [--tilt-limit RAD] [--no-noise] [--randomization] [--harness NAME=VALUE]... [--json FILE]\n");
@@ -54,7 +61,7 @@ bool parse_number(const char* s, double& out) {
 int main(int argc, char** argv) {
   cmoe::BenchmarkConfig c;
   cmoe::HarnessConfig hc;
-  std::string model_path, controller, json_path, overrides;
+  std::string model_path, controller, json_path, overrides, sim = "harness";
   std::vector<std::pair<std::string, double>> override_list;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -75,6 +82,7 @@ int main(int argc, char** argv) {
     else if (a == "--no-noise") c.observation_noise = c.height_noise = false;
     else if (a == "--randomization") c.randomization = true;
     else if (a == "--controller" && i + 1 < argc) controller = argv[++i];
+    else if (a == "--sim" && i + 1 < argc) sim = argv[++i];
     else if (a == "--json" && i + 1 < argc) json_path = argv[++i];
     else if (a == "--harness" && i + 1 < argc) {
       const std::string kv = argv[++i];
@@ -153,25 +161,74 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "--controller: unknown controller '%s' (zero, scripted, aware)\n", controller.c_str());
     return 2;
   }
-  const auto t0 = std::chrono::steady_clock::now();
-  const cmoe::ScriptedGaitConfig gait = controller == "aware" ? cmoe::terrain_aware_gait() : cmoe::ScriptedGaitConfig{};
-  auto report = controller == "scripted" || controller == "aware" ? cmoe::run_benchmark_scripted(c, gait, hc)
-                                                                  : cmoe::run_benchmark(c, make, hc);
-  if (!report) {
-    std::fprintf(stderr, "%s\n", report.error().message().c_str());
-    return 1;
+  const bool scripted = controller == "scripted" || controller == "aware";
+  if (sim != "harness" && sim != "mujoco" && sim != "both") {
+    std::fprintf(stderr, "--sim: unknown simulator '%s' (harness, mujoco, both)\n", sim.c_str());
+    return 2;
   }
-  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("# %s: %ld robots per terrain, difficulty %.2f, %.1f m/s for %.0f s (success: >= %.0f%% of it), tilt limit %.3f rad, noise %s, "
-              "randomisation %s%s%s (%.1f s)\n",
-              who.c_str(), static_cast<long>(c.robots), c.difficulty, c.speed, c.seconds, 100 * c.success_progress, c.tilt_limit,
-              c.observation_noise ? "on" : "off", c.randomization ? "on" : "off", overrides.empty() ? "" : ", harness ",
-              overrides.c_str(), secs);
-  std::fputs(cmoe::io::benchmark_table(report.value()).c_str(), stdout);
+#if !defined(CMOE_TOOLS_HAVE_MUJOCO)
+  if (sim != "harness") {
+    std::fprintf(stderr, "--sim %s: this build has no MuJoCo (install libmujoco-dev libqhull-dev and reconfigure)\n", sim.c_str());
+    return 2;
+  }
+#endif
+  if (sim != "harness" && scripted) {
+    std::fprintf(stderr, "--sim %s: the scripted gaits read the harness's own model; MuJoCo runs model files and the zero action\n",
+                 sim.c_str());
+    return 2;
+  }
+  auto header = [&](const char* where, double secs) {
+    std::printf("# %s in %s: %ld robots per terrain, difficulty %.2f, %.1f m/s for %.0f s (success: >= %.0f%% of it), tilt limit %.3f rad, "
+                "noise %s, randomisation %s%s%s (%.1f s)\n",
+                who.c_str(), where, static_cast<long>(c.robots), c.difficulty, c.speed, c.seconds, 100 * c.success_progress,
+                c.tilt_limit, c.observation_noise ? "on" : "off", c.randomization ? "on" : "off",
+                overrides.empty() ? "" : ", harness ", overrides.c_str(), secs);
+  };
+  cmoe::Result<cmoe::BenchmarkReport> report = cmoe::make_error(cmoe::ErrorCode::InvalidArgument, "sim", "a run", "none");
+  if (sim != "mujoco") {
+    const auto t0 = std::chrono::steady_clock::now();
+    const cmoe::ScriptedGaitConfig gait = controller == "aware" ? cmoe::terrain_aware_gait() : cmoe::ScriptedGaitConfig{};
+    report = scripted ? cmoe::run_benchmark_scripted(c, gait, hc) : cmoe::run_benchmark(c, make, hc);
+    if (!report) {
+      std::fprintf(stderr, "%s\n", report.error().message().c_str());
+      return 1;
+    }
+    header("the kinematic harness", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    std::fputs(cmoe::io::benchmark_table(report.value()).c_str(), stdout);
+  }
+#if defined(CMOE_TOOLS_HAVE_MUJOCO)
+  if (sim != "harness") {
+    const auto t0 = std::chrono::steady_clock::now();
+    cmoe::Result<cmoe::BenchmarkReport> mj = cmoe::run_benchmark_mujoco(c, make);
+    if (!mj) {
+      std::fprintf(stderr, "%s\n", mj.error().message().c_str());
+      return 1;
+    }
+    header("MuJoCo", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    std::fputs(cmoe::io::benchmark_table(mj.value()).c_str(), stdout);
+    if (sim == "both") {
+      auto g = cmoe::compare_benchmarks(report.value(), mj.value());
+      if (!g) {
+        std::fprintf(stderr, "%s\n", g.error().message().c_str());
+        return 1;
+      }
+      std::printf("# robot by robot, harness against MuJoCo\n%-12s %8s %10s %10s %10s %14s %14s %12s\n", "terrain", "robots", "agree",
+                  "both pass", "only H", "only MuJoCo", "distance H/M", "|difference|");
+      for (const cmoe::BenchmarkAgreement& a : g.value())
+        std::printf("%-12s %8ld %10.3f %10ld %10ld %14ld %7.2f/%-6.2f %10.2f m\n", cmoe::to_string(a.terrain),
+                    static_cast<long>(a.robots), static_cast<double>(a.same_outcome) / static_cast<double>(a.robots),
+                    static_cast<long>(a.both_succeeded), static_cast<long>(a.only_first), static_cast<long>(a.only_second),
+                    a.mean_progress_first, a.mean_progress_second, a.mean_abs_progress_difference);
+    } else {
+      report = std::move(mj);
+    }
+  }
+#endif
   if (!json_path.empty()) {
     std::ofstream f(json_path);
     nlohmann::json j = cmoe::io::benchmark_report_json(report.value());
     j["controller"] = who;
+    j["simulator"] = sim == "mujoco" ? "mujoco" : "harness";
     j["harness_overrides"] = nlohmann::json::object();
     for (const auto& [n, x] : override_list) j["harness_overrides"][n] = x;
     f << j.dump(2) << "\n";

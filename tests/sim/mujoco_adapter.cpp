@@ -265,3 +265,41 @@ TEST_CASE("MuJoCo adapter: a vectorised environment on one shared model steps, r
   mbad.model.friction = -1;
   CHECK_FALSE(make_mujoco_vec_env<float>(c, mbad));
 }
+
+TEST_CASE("MuJoCo adapter: the benchmark runs in MuJoCo robot by robot against the harness's") {
+  BenchmarkConfig c;
+  c.terrains = {TerrainType::Flat, TerrainType::StairsUp};
+  c.robots = 4;
+  c.runway_variants = 2;
+  c.seconds = 3.0;
+  c.threads = 2;
+  const auto zero = [](Index) { return zero_controller(); };
+  Result<BenchmarkReport> h = run_benchmark(c, zero);
+  Result<BenchmarkReport> m = run_benchmark_mujoco(c, zero);
+  REQUIRE(h);
+  REQUIRE(m);
+  for (const TerrainResult& t : m.value().terrains) {
+    REQUIRE(t.episodes.size() == 4);
+    // holding the default pose with the PD alone: every MuJoCo robot falls within 3 s
+    for (const EpisodeRecord& e : t.episodes) {
+      CHECK_FALSE(e.success);
+      CHECK((e.end == EpisodeEnd::Tilt || e.end == EpisodeEnd::IllegalContact));  // a fall
+      CHECK(e.seconds < 3.0);
+    }
+  }
+  Result<std::vector<BenchmarkAgreement>> g = compare_benchmarks(h.value(), m.value());
+  REQUIRE(g);
+  REQUIRE(g.value().size() == 2);
+  for (const BenchmarkAgreement& a : g.value()) {
+    CHECK(a.robots == 4);
+    CHECK(a.same_outcome == 4);  // nobody succeeds standing still
+    CHECK(a.mean_abs_progress_difference >= 0.0);
+  }
+  // the same seed gives the same MuJoCo episodes, whatever the thread count
+  c.threads = 1;
+  Result<BenchmarkReport> m1 = run_benchmark_mujoco(c, zero);
+  REQUIRE(m1);
+  for (std::size_t t = 0; t < 2; ++t)
+    for (std::size_t r = 0; r < 4; ++r)
+      CHECK(m1.value().terrains[t].episodes[r].progress == m.value().terrains[t].episodes[r].progress);
+}

@@ -188,10 +188,29 @@ TEST_CASE("the zero action fails stairs up, gaps and hurdles on the benchmark") 
     Index ends = 0;
     for (Index n : t.ends) ends += n;
     CHECK(ends == 40);
+    // every robot's episode, in robot order, consistent with the totals
+    REQUIRE(t.episodes.size() == 40);
+    Index successes = 0, left = 0;
+    double progress = 0;
+    for (std::size_t r = 0; r < 40; ++r) {
+      const EpisodeRecord& e = t.episodes[r];
+      CHECK(e.robot == static_cast<Index>(r));
+      CHECK(e.runway == static_cast<Index>(r) % 4);
+      CHECK(e.seconds <= 10.0 + 1e-9);
+      successes += e.success ? 1 : 0;
+      left += e.left_runway ? 1 : 0;
+      progress += e.progress;
+    }
+    CHECK(successes == t.successes);
+    CHECK(left == t.left_runway);
+    CHECK(progress / 40 == doctest::Approx(t.mean_distance));
   }
   const io::Json j = io::benchmark_report_json(rep.value());
   CHECK(j["terrains"].size() == 3);
   CHECK(j["terrains"][0]["terrain"] == "stairs_up");
+  REQUIRE(j["terrains"][0]["episodes"]["progress"].size() == 40);
+  CHECK(j["terrains"][0]["episodes"]["progress"][7].get<double>() == rep.value().terrains[0].episodes[7].progress);
+  CHECK(j["terrains"][0]["episodes"]["end"][7] == std::string(to_string(rep.value().terrains[0].episodes[7].end)));
   CHECK(j["config"]["robots"] == 40);
   CHECK(io::benchmark_table(rep.value()).find("hurdle") != std::string::npos);
 }
@@ -208,6 +227,21 @@ TEST_CASE("the benchmark is deterministic per seed and refuses bad configs") {
   REQUIRE(b.ok());
   CHECK(a.value().terrains[0].mean_distance == b.value().terrains[0].mean_distance);
   CHECK(a.value().terrains[0].successes == b.value().terrains[0].successes);
+  // comparing a run with itself: every outcome agrees, no progress differs
+  Result<std::vector<BenchmarkAgreement>> g = compare_benchmarks(a.value(), b.value());
+  REQUIRE(g);
+  CHECK(g.value()[0].same_outcome == 12);
+  CHECK(g.value()[0].mean_abs_progress_difference == 0.0);
+  CHECK(g.value()[0].mean_progress_first == doctest::Approx(a.value().terrains[0].mean_distance));
+  BenchmarkReport other = a.value();
+  other.terrains[0].episodes.pop_back();
+  CHECK_FALSE(compare_benchmarks(a.value(), other));
+  // the generic entry point over the harness gives the same episodes
+  auto generic = run_benchmark_on<KinematicHarness>(c, [](Index) { return zero_controller(); },
+                                                    detail::harness_maker(HarnessConfig{}), g1_description());
+  REQUIRE(generic);
+  for (std::size_t r = 0; r < 12; ++r)
+    CHECK(generic.value().terrains[0].episodes[r].progress == a.value().terrains[0].episodes[r].progress);
   c.robots = 0;
   CHECK_FALSE(run_benchmark(c, [](Index) { return zero_controller(); }).ok());
   c = BenchmarkConfig{};

@@ -8,7 +8,12 @@
 ///    "terrains": [{"terrain": "stairs_up", "robots": 500, "successes": 412,
 ///                  "success_rate": 0.824, "success_ci95": [0.788, 0.855],
 ///                  "mean_distance": 14.2, "distance_std": 3.1, "mean_speed": 0.71,
-///                  "ends": {"illegal_contact": 50, "tilt": 38, ...}, "left_runway": 0}, ...]}
+///                  "ends": {"illegal_contact": 50, "tilt": 38, ...}, "left_runway": 0,
+///                  "episodes": {"success": [...], "progress": [...], "seconds": [...],
+///                               "end": [...], "left_runway": [...]}}, ...]}
+///
+/// ("episodes": every robot's, in robot order, as columns; robot r walked runway variant
+/// r mod runway_variants.)
 
 #include "cmoe/io/document.hpp"
 #include "cmoe/sim/benchmark.hpp"
@@ -43,6 +48,14 @@ inline Json benchmark_report_json(const BenchmarkReport& r) {
   for (const TerrainResult& t : r.terrains) {
     Json ends = Json::object();
     for (int e = 1; e < 5; ++e) ends[cmoe::to_string(static_cast<EpisodeEnd>(e))] = t.ends[static_cast<std::size_t>(e)];
+    Json success = Json::array(), progress = Json::array(), seconds = Json::array(), end = Json::array(), left = Json::array();
+    for (const EpisodeRecord& e : t.episodes) {
+      success.push_back(e.success);
+      progress.push_back(e.progress);
+      seconds.push_back(e.seconds);
+      end.push_back(cmoe::to_string(e.end));
+      left.push_back(e.left_runway);
+    }
     terrains.push_back(Json{{"terrain", cmoe::to_string(t.terrain)},
                             {"robots", t.robots},
                             {"successes", t.successes},
@@ -52,7 +65,9 @@ inline Json benchmark_report_json(const BenchmarkReport& r) {
                             {"distance_std", t.distance_std},
                             {"mean_speed", t.mean_speed},
                             {"ends", ends},
-                            {"left_runway", t.left_runway}});
+                            {"left_runway", t.left_runway},
+                            {"episodes", Json{{"success", success}, {"progress", progress}, {"seconds", seconds}, {"end", end},
+                                              {"left_runway", left}}}});
   }
   return Json{{"config", benchmark_config_json(r.config)}, {"terrains", terrains}};
 }

@@ -34,6 +34,7 @@
 #include <memory>      // shared_ptr
 #include <string>      // string
 #include <thread>      // thread
+#include <type_traits>  // is_same
 #include <vector>      // vector
 
 namespace cmoe {
@@ -88,6 +89,15 @@ inline Status validate(const BenchmarkConfig& c) {
   return {};
 }
 
+/// One robot's episode.
+struct EpisodeRecord {
+  Index robot = 0, runway = 0;  ///< its index, and the runway variant it walked
+  bool success = false, left_runway = false;
+  EpisodeEnd end = EpisodeEnd::None;
+  double progress = 0;          ///< forward progress (m)
+  double seconds = 0;           ///< how long it lasted (s)
+};
+
 /// The result on one terrain.
 struct TerrainResult {
   TerrainType terrain = TerrainType::Flat;
@@ -98,6 +108,7 @@ struct TerrainResult {
   double mean_speed = 0;                       ///< progress / time walked (m/s)
   std::array<Index, 5> ends{};                 ///< episodes by EpisodeEnd (TimeOut = lasted)
   Index left_runway = 0;
+  std::vector<EpisodeRecord> episodes;         ///< every robot's, in robot order
 };
 
 struct BenchmarkReport {
@@ -123,12 +134,18 @@ inline BatchController zero_controller() {
   return [](const Matrix<float>& obs, Matrix<float>& actions) { actions.setZero(12, obs.cols()); };
 }
 
+/// Builds the adapter a robot walks one runway in (called from the benchmark's threads).
+template <class A>
+using AdapterMaker = std::function<A(const std::shared_ptr<const Heightfield>& runway)>;
+
 namespace detail {
-// one terrain's robots, start to end; controller_for(thread) gives each thread its controller
-// (gait: the scripted gait's configuration instead of a controller)
-inline TerrainResult run_terrain(const BenchmarkConfig& c, const HarnessConfig& hc, TerrainType t, Index terrain_index,
-                                 const std::function<BatchController(Index)>& controller_for,
-                                 const ScriptedGaitConfig* gait = nullptr) {
+// one terrain's robots, start to end, each in an adapter from `make_adapter`;
+// controller_for(thread) gives each thread its controller (gait: the scripted gait's
+// configuration instead, on the harness only)
+template <class A>
+TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robot, const AdapterMaker<A>& make_adapter,
+                          TerrainType t, Index terrain_index, const std::function<BatchController(Index)>& controller_for,
+                          const ScriptedGaitConfig* gait = nullptr) {
   TerrainResult res;
   res.terrain = t;
   res.robots = c.robots;
@@ -155,16 +172,15 @@ inline TerrainResult run_terrain(const BenchmarkConfig& c, const HarnessConfig& 
     if (B <= 0) return;
     BatchController ctl = gait ? BatchController() : controller_for(thread);
     std::vector<ScriptedGait> gaits;
-    std::vector<KinematicHarness> sims;
-    std::vector<LocomotionTask<KinematicHarness>> tasks;
+    std::vector<A> sims;
+    std::vector<LocomotionTask<A>> tasks;
     std::vector<Rng> rngs;
     sims.reserve(static_cast<std::size_t>(B));
     tasks.reserve(static_cast<std::size_t>(B));
     for (Index i = 0; i < B; ++i) {
       const Index r = lo + i;
-      sims.emplace_back(hc);
-      sims.back().set_validated_terrain(runways[static_cast<std::size_t>(r % c.runway_variants)]);
-      tasks.emplace_back(tc, hc.robot);
+      sims.push_back(make_adapter(runways[static_cast<std::size_t>(r % c.runway_variants)]));
+      tasks.emplace_back(tc, robot);
       (void)tasks.back().bind(sims.back());
       rngs.emplace_back(c.seed * 0x9e3779b97f4a7c15ull + static_cast<std::uint64_t>(terrain_index) * 1000003ull +
                         static_cast<std::uint64_t>(r) + 1);
@@ -175,17 +191,19 @@ inline TerrainResult run_terrain(const BenchmarkConfig& c, const HarnessConfig& 
       sp.level = 0;
       sp.difficulty = c.difficulty;
       tasks.back().reset(sims.back(), sp, rngs.back());
-      if (gait) {
-        gaits.emplace_back(*gait);
-        gaits.back().reset(sims.back());
+      if constexpr (std::is_same_v<A, KinematicHarness>) {
+        if (gait) {
+          gaits.emplace_back(*gait);
+          gaits.back().reset(sims.back());
+        }
       }
     }
-    const Index n_obs = tasks.front().layout().actor_size, n_act = hc.robot.n_joints();
+    const Index n_obs = tasks.front().layout().actor_size, n_act = robot.n_joints();
     Matrix<float> obs(n_obs, B), actions(n_act, B);
     std::vector<char> alive(static_cast<std::size_t>(B), 1);
     Vector<float> o(n_obs);
     Vector<double> a(n_act);
-    const Index steps = static_cast<Index>(std::lround(c.seconds / hc.robot.policy_dt()));
+    const Index steps = static_cast<Index>(std::lround(c.seconds / robot.policy_dt()));
     for (Index s = 0; s < steps; ++s) {
       if (!gait) {
         for (Index i = 0; i < B; ++i) {
@@ -199,11 +217,14 @@ inline TerrainResult run_terrain(const BenchmarkConfig& c, const HarnessConfig& 
         const std::size_t k = static_cast<std::size_t>(i), g = static_cast<std::size_t>(lo + i);
         if (!alive[k]) continue;
         StepOutcome out;
-        if (gait) {
-          a.setZero();
-          ScriptedGait& sg = gaits[k];
-          out = tasks[k].step_with_commands(sims[k], a, [&sg](const KinematicHarness& h, JointCommand& cmd) { sg.command(h, cmd); }, rngs[k]);
-        } else {
+        if constexpr (std::is_same_v<A, KinematicHarness>) {
+          if (gait) {
+            a.setZero();
+            ScriptedGait& sg = gaits[k];
+            out = tasks[k].step_with_commands(sims[k], a, [&sg](const KinematicHarness& h, JointCommand& cmd) { sg.command(h, cmd); }, rngs[k]);
+          }
+        }
+        if (!gait) {
           for (Index j = 0; j < n_act; ++j) a(j) = actions.rows() == n_act ? static_cast<double>(actions(j, i)) : 0.0;
           out = tasks[k].step(sims[k], a, rngs[k]);
         }
@@ -227,10 +248,19 @@ inline TerrainResult run_terrain(const BenchmarkConfig& c, const HarnessConfig& 
   work(0, 0, std::min(N, chunk));
   for (auto& p : pool) p.join();
   double sum = 0, sum2 = 0, speed = 0;
+  res.episodes.resize(static_cast<std::size_t>(N));
   for (Index r = 0; r < N; ++r) {
     const std::size_t g = static_cast<std::size_t>(r);
     const bool ok = end[g] == static_cast<int>(EpisodeEnd::TimeOut) && !left[g] &&
                     progress[g] >= c.success_progress * c.speed * c.seconds;
+    EpisodeRecord& e = res.episodes[g];
+    e.robot = r;
+    e.runway = r % c.runway_variants;
+    e.success = ok;
+    e.left_runway = left[g] != 0;
+    e.end = static_cast<EpisodeEnd>(end[g]);
+    e.progress = progress[g];
+    e.seconds = walked[g];
     res.successes += ok ? 1 : 0;
     res.ends[static_cast<std::size_t>(end[g])] += 1;
     res.left_runway += left[g];
@@ -246,6 +276,15 @@ inline TerrainResult run_terrain(const BenchmarkConfig& c, const HarnessConfig& 
   res.mean_speed = speed / n;
   return res;
 }
+
+// the harness on a runway (generated here, so already valid)
+inline AdapterMaker<KinematicHarness> harness_maker(const HarnessConfig& hc) {
+  return [hc](const std::shared_ptr<const Heightfield>& runway) {
+    KinematicHarness k(hc);
+    k.set_validated_terrain(runway);
+    return k;
+  };
+}
 }  // namespace detail
 
 /// Runs the benchmark with the scripted gait (one per robot, reset with it) as the controller.
@@ -257,7 +296,8 @@ inline Result<BenchmarkReport> run_benchmark_scripted(const BenchmarkConfig& c, 
   BenchmarkReport rep;
   rep.config = c;
   for (std::size_t i = 0; i < c.terrains.size(); ++i)
-    rep.terrains.push_back(detail::run_terrain(c, hc, c.terrains[i], static_cast<Index>(i), {}, &gait));
+    rep.terrains.push_back(
+        detail::run_terrain<KinematicHarness>(c, hc.robot, detail::harness_maker(hc), c.terrains[i], static_cast<Index>(i), {}, &gait));
   return rep;
 }
 
@@ -269,8 +309,72 @@ inline Result<BenchmarkReport> run_benchmark(const BenchmarkConfig& c, const std
   BenchmarkReport rep;
   rep.config = c;
   for (std::size_t i = 0; i < c.terrains.size(); ++i)
-    rep.terrains.push_back(detail::run_terrain(c, hc, c.terrains[i], static_cast<Index>(i), controller_for));
+    rep.terrains.push_back(detail::run_terrain<KinematicHarness>(c, hc.robot, detail::harness_maker(hc), c.terrains[i],
+                                                                 static_cast<Index>(i), controller_for));
   return rep;
+}
+
+/// Runs the benchmark in any simulator: `make_adapter(runway)` builds each robot's adapter (from
+/// the benchmark's threads: it must be safe to call concurrently) for robot description `robot`.
+/// The runways, spawn points and random streams are the harness benchmark's, so the same
+/// controller's episodes can be compared robot by robot (`EpisodeRecord`).
+template <class A>
+Result<BenchmarkReport> run_benchmark_on(const BenchmarkConfig& c, const std::function<BatchController(Index)>& controller_for,
+                                         const AdapterMaker<A>& make_adapter, const RobotDescription& robot) {
+  static_assert(check_simulator_adapter<A>(), "run_benchmark_on needs a simulator adapter");
+  if (Status s = validate(c); !s) return s.error();
+  if (Status s = validate(robot); !s) return s.error();
+  if (!make_adapter || !controller_for)
+    return make_error(ErrorCode::InvalidArgument, "run_benchmark_on", "an adapter maker and a controller", "empty");
+  BenchmarkReport rep;
+  rep.config = c;
+  for (std::size_t i = 0; i < c.terrains.size(); ++i)
+    rep.terrains.push_back(detail::run_terrain<A>(c, robot, make_adapter, c.terrains[i], static_cast<Index>(i), controller_for));
+  return rep;
+}
+
+/// How two runs of the same benchmark agree, terrain by terrain and robot by robot.
+struct BenchmarkAgreement {
+  TerrainType terrain = TerrainType::Flat;
+  Index robots = 0;
+  Index same_outcome = 0;         ///< both succeeded or both failed
+  Index both_succeeded = 0, only_first = 0, only_second = 0;
+  double mean_progress_first = 0, mean_progress_second = 0;
+  double mean_abs_progress_difference = 0;  ///< mean over robots of |progress_1 - progress_2| (m)
+};
+
+/// Robot-by-robot agreement of two reports over the same config (errors: different terrains
+/// or robot counts).
+inline Result<std::vector<BenchmarkAgreement>> compare_benchmarks(const BenchmarkReport& a, const BenchmarkReport& b) {
+  if (a.terrains.size() != b.terrains.size())
+    return make_error(ErrorCode::InvalidArgument, "terrains", std::to_string(a.terrains.size()), std::to_string(b.terrains.size()));
+  std::vector<BenchmarkAgreement> out;
+  for (std::size_t t = 0; t < a.terrains.size(); ++t) {
+    const TerrainResult &x = a.terrains[t], &y = b.terrains[t];
+    if (x.terrain != y.terrain || x.episodes.size() != y.episodes.size() || x.episodes.empty())
+      return make_error(ErrorCode::InvalidArgument, "terrains[" + std::to_string(t) + "]", "the same terrain and robots",
+                        std::string(to_string(x.terrain)) + " x " + std::to_string(x.episodes.size()) + " against " +
+                            to_string(y.terrain) + " x " + std::to_string(y.episodes.size()));
+    BenchmarkAgreement g;
+    g.terrain = x.terrain;
+    g.robots = static_cast<Index>(x.episodes.size());
+    for (std::size_t r = 0; r < x.episodes.size(); ++r) {
+      const EpisodeRecord &e = x.episodes[r], &f = y.episodes[r];
+      g.same_outcome += e.success == f.success ? 1 : 0;
+      g.both_succeeded += e.success && f.success ? 1 : 0;
+      g.only_first += e.success && !f.success ? 1 : 0;
+      g.only_second += !e.success && f.success ? 1 : 0;
+      g.mean_progress_first += e.progress;
+      g.mean_progress_second += f.progress;
+      g.mean_abs_progress_difference += std::abs(e.progress - f.progress);
+    }
+    const double n = static_cast<double>(g.robots);
+    g.mean_progress_first /= n;
+    g.mean_progress_second /= n;
+    g.mean_abs_progress_difference /= n;
+    out.push_back(g);
+  }
+  return out;
 }
 
 }  // namespace cmoe

@@ -34,6 +34,7 @@
 #include "cmoe/robot/robot_state.hpp"
 #include "cmoe/sim/adapter.hpp"
 #include "cmoe/sim/leg_kinematics.hpp"
+#include "cmoe/sim/benchmark.hpp"
 #include "cmoe/sim/mujoco_model.hpp"
 #include "cmoe/sim/vec_env.hpp"
 #include "cmoe/terrain/heightfield.hpp"
@@ -44,7 +45,9 @@
 #include <array>      // array
 #include <cmath>      // isfinite, abs
 #include <cstring>    // memcpy
+#include <map>        // map
 #include <memory>     // unique_ptr, shared_ptr
+#include <mutex>      // mutex, lock_guard
 #include <stdexcept>  // runtime_error
 #include <string>     // string
 #include <vector>     // vector
@@ -501,6 +504,37 @@ Result<std::unique_ptr<SimVecEnv<S, MujocoAdapter>>> make_mujoco_vec_env(const S
     return std::move(a).value();
   };
   return std::unique_ptr<SimVecEnv<S, MujocoAdapter>>(new SimVecEnv<S, MujocoAdapter>(c, m.robot, factory));
+}
+
+/// The paper's benchmark in MuJoCo: the harness benchmark's runways, spawn points and random
+/// streams (so that episodes compare robot by robot, `compare_benchmarks`), each runway's model
+/// loaded once and shared by the robots on it.
+inline Result<BenchmarkReport> run_benchmark_mujoco(const BenchmarkConfig& c,
+                                                    const std::function<BatchController(Index)>& controller_for,
+                                                    const MujocoAdapterConfig& m = {}) {
+  if (Status s = validate(m); !s) return s.error();
+  struct Cache {
+    std::mutex lock;
+    std::map<const Heightfield*, std::shared_ptr<const MujocoModel>> models;
+  };
+  auto cache = std::make_shared<Cache>();
+  AdapterMaker<MujocoAdapter> make = [cache, m](const std::shared_ptr<const Heightfield>& runway) {
+    std::shared_ptr<const MujocoModel> w;
+    {
+      const std::lock_guard<std::mutex> g(cache->lock);
+      std::shared_ptr<const MujocoModel>& slot = cache->models[runway.get()];
+      if (!slot) {
+        Result<std::shared_ptr<const MujocoModel>> r = MujocoModel::create(runway, m);
+        CMOE_ASSERT(r, "run_benchmark_mujoco: a runway's model");
+        slot = std::move(r).value();
+      }
+      w = slot;
+    }
+    Result<MujocoAdapter> a = MujocoAdapter::create(std::move(w));
+    CMOE_ASSERT(a, "run_benchmark_mujoco: an adapter");
+    return std::move(a).value();
+  };
+  return run_benchmark_on<MujocoAdapter>(c, controller_for, make, m.robot);
 }
 
 }  // namespace cmoe
