@@ -3,7 +3,8 @@
 # Sets up what is missing and runs the whole test suite, twice:
 #   1. g++, optimised (-O2), warnings as errors
 #   2. clang++, AddressSanitizer + UndefinedBehaviorSanitizer, assertions on, warnings as errors
-#      (the packaging and Python-tool tests, which exercise no C++ of their own, run in 1 only;
+#      (the packaging and Python-tool tests, which exercise no C++ of their own, and the MuJoCo
+#      adapter's tests, run in 1 only;
 #      the check that every public header compiles on its own runs in 2 only, where clang
 #      parses the headers in about half g++'s time)
 #
@@ -31,7 +32,7 @@ if [ "$quick" -eq 0 ]; then
   cmake -S . -B build/asan -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-gline-tables-only -O1" \
     -DCMAKE_CXX_COMPILER=clang++ -DCMOE_SANITIZE=address,undefined -DCMOE_WERROR=ON \
     -DCMOE_BUILD_BENCH=OFF -DCMOE_BUILD_EXAMPLES=OFF -DCMOE_BUILD_TOOLS=OFF \
-    -DCMOE_HEADER_CHECK=ON -DCMOE_EXTERNAL_TESTS=OFF >/dev/null
+    -DCMOE_HEADER_CHECK=ON -DCMOE_EXTERNAL_TESTS=OFF -DCMOE_WITH_MUJOCO=OFF >/dev/null
   cmake --build build/asan -j"$jobs"
   (cd build/asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
     ctest -j"$jobs" --output-on-failure)
