@@ -139,8 +139,11 @@ if(TARGET cmoe_benchmark)
     add_test(NAME tool_cmoe_benchmark_mujoco
              COMMAND cmoe_benchmark --controller zero --sim both --robots 4 --seconds 2 --terrains flat,gap
                      --json ${CMOE_TEST_TMP_DIR}/benchmark_mujoco.json)
-    add_test(NAME tool_cmoe_benchmark_mujoco_scripted COMMAND cmoe_benchmark --controller aware --sim mujoco)
-    set_tests_properties(tool_cmoe_benchmark_mujoco_scripted PROPERTIES WILL_FAIL TRUE)
+    add_test(NAME tool_cmoe_benchmark_mujoco_scripted
+             COMMAND cmoe_benchmark --controller aware --sim both --robots 2 --seconds 2 --terrains flat)
+    set_tests_properties(tool_cmoe_benchmark_mujoco_scripted PROPERTIES PASS_REGULAR_EXPRESSION "robot by robot, harness against MuJoCo")
+    add_test(NAME tool_cmoe_benchmark_bad_sim COMMAND cmoe_benchmark --controller zero --sim bullet)
+    set_tests_properties(tool_cmoe_benchmark_bad_sim PROPERTIES WILL_FAIL TRUE)
   endif()
 endif()
 

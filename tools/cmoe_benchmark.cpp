@@ -4,7 +4,7 @@
 // the physics rate; aware: the scripted gait with its terrain-aware footholds and swing); MODEL
 // is an actor-critic file or a policy file (its spec and test vector are checked);
 // prints the paper-style table and writes it as JSON. `--sim mujoco` runs it in MuJoCo instead
-// (when built with MuJoCo; model files and the zero action), `--sim both` in both and prints
+// (when built with MuJoCo; any controller: the scripted gaits read MuJoCo's model through its adapter), `--sim both` in both and prints
 // how the two agree robot by robot (same runways, spawn points and random streams).
 //
 //   cmoe_benchmark (MODEL | --controller zero|scripted|aware) [--sim harness|mujoco|both]
@@ -172,11 +172,6 @@ int main(int argc, char** argv) {
     return 2;
   }
 #endif
-  if (sim != "harness" && scripted) {
-    std::fprintf(stderr, "--sim %s: the scripted gaits read the harness's own model; MuJoCo runs model files and the zero action\n",
-                 sim.c_str());
-    return 2;
-  }
   auto header = [&](const char* where, double secs) {
     std::printf("# %s in %s: %ld robots per terrain, difficulty %.2f, %.1f m/s for %.0f s (success: >= %.0f%% of it), tilt limit %.3f rad, "
                 "noise %s, randomisation %s%s%s (%.1f s)\n",
@@ -185,9 +180,9 @@ int main(int argc, char** argv) {
                 overrides.empty() ? "" : ", harness ", overrides.c_str(), secs);
   };
   cmoe::Result<cmoe::BenchmarkReport> report = cmoe::make_error(cmoe::ErrorCode::InvalidArgument, "sim", "a run", "none");
+  const cmoe::ScriptedGaitConfig gait = controller == "aware" ? cmoe::terrain_aware_gait() : cmoe::ScriptedGaitConfig{};
   if (sim != "mujoco") {
     const auto t0 = std::chrono::steady_clock::now();
-    const cmoe::ScriptedGaitConfig gait = controller == "aware" ? cmoe::terrain_aware_gait() : cmoe::ScriptedGaitConfig{};
     report = scripted ? cmoe::run_benchmark_scripted(c, gait, hc) : cmoe::run_benchmark(c, make, hc);
     if (!report) {
       std::fprintf(stderr, "%s\n", report.error().message().c_str());
@@ -199,7 +194,7 @@ int main(int argc, char** argv) {
 #if defined(CMOE_TOOLS_HAVE_MUJOCO)
   if (sim != "harness") {
     const auto t0 = std::chrono::steady_clock::now();
-    cmoe::Result<cmoe::BenchmarkReport> mj = cmoe::run_benchmark_mujoco(c, make);
+    cmoe::Result<cmoe::BenchmarkReport> mj = scripted ? cmoe::run_benchmark_mujoco_scripted(c, gait) : cmoe::run_benchmark_mujoco(c, make);
     if (!mj) {
       std::fprintf(stderr, "%s\n", mj.error().message().c_str());
       return 1;

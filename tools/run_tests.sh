@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: BSD-3-Clause
 # Sets up what is missing and runs the whole test suite, twice:
-#   1. g++, optimised (-O2), warnings as errors
+#   1. g++, optimised (-O1), warnings as errors
 #   2. clang++, AddressSanitizer + UndefinedBehaviorSanitizer, assertions on, warnings as errors
 #      (the packaging and Python-tool tests, which exercise no C++ of their own, and the MuJoCo
 #      adapter's tests, run in 1 only;
@@ -19,10 +19,10 @@ quick=0
 bash tools/setup_deps.sh test
 jobs=$(nproc 2>/dev/null || echo 2)
 
-# -O2 rather than Release's -O3: the same code paths (Eigen's SIMD kernels do not depend on the
-# optimisation level) in two thirds of the compile time
+# -O1 rather than Release's -O3: the same code paths (Eigen's SIMD kernels do not depend on the
+# optimisation level) in less than half the compile time (-O2 takes 1.7x -O1's)
 echo "== g++ optimised build =="
-cmake -S . -B build/test-release -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O2 -DNDEBUG" \
+cmake -S . -B build/test-release -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1 -DNDEBUG" \
   -DCMAKE_CXX_COMPILER=g++ -DCMOE_WERROR=ON -DCMOE_HEADER_CHECK=OFF >/dev/null
 cmake --build build/test-release -j"$jobs"
 (cd build/test-release && ctest -j"$jobs" --output-on-failure)

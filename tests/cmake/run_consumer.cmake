@@ -14,7 +14,8 @@ function(run)
 endfunction()
 
 set(consumer_args -S ${CMOE_SOURCE}/tests/cmake/consumer -B ${WORK}/consumer
-    -DCMAKE_CXX_COMPILER=${CXX} -DCMAKE_BUILD_TYPE=Release -DCMOE_CONSUMER_MODE=${MODE})
+    -DCMAKE_CXX_COMPILER=${CXX} -DCMOE_CONSUMER_MODE=${MODE})
+# (no build type: -O0, the consumer checks packaging, not speed)
 if(MODE STREQUAL "find_package")
   # install cmoe into a private prefix, then find it there
   run(${CMAKE_COMMAND} -S ${CMOE_SOURCE} -B ${WORK}/cmoe-build -DCMAKE_CXX_COMPILER=${CXX}

@@ -7,6 +7,7 @@
 #include "cmoe/sim/adapter_checks.hpp"
 #include "cmoe/sim/kinematic_harness.hpp"
 #include "cmoe/sim/leg_kinematics.hpp"
+#include "cmoe/sim/scripted_gait.hpp"
 #include "cmoe/terrain/generators.hpp"
 
 #include <doctest/doctest.h>
@@ -320,12 +321,25 @@ namespace {
 struct NotAnAdapter {
   double physics_dt() const { return 0.005; }
 };
+// the harness through the adapter contract only (no model for the scripted gait)
+struct ContractOnly : private KinematicHarness {
+  using KinematicHarness::apply_base_force, KinematicHarness::base_pose, KinematicHarness::base_twist, KinematicHarness::foot,
+      KinematicHarness::illegal_contacts, KinematicHarness::imu, KinematicHarness::joint_names, KinematicHarness::joint_positions,
+      KinematicHarness::joint_torques, KinematicHarness::joint_velocities, KinematicHarness::n_feet,
+      KinematicHarness::penalised_contacts, KinematicHarness::physics_dt, KinematicHarness::reset,
+      KinematicHarness::set_joint_command, KinematicHarness::step, KinematicHarness::terrain_height;
+};
 }  // namespace
 
 TEST_CASE("the contract trait tells adapters from other types") {
   static_assert(is_simulator_adapter_v<KinematicHarness>);
   static_assert(!is_simulator_adapter_v<NotAnAdapter>);
   static_assert(!is_simulator_adapter_v<int>);
+  // the scripted gait's model: the harness is one, an adapter without the model is not
+  static_assert(is_gait_model_v<KinematicHarness>);
+  static_assert(is_simulator_adapter_v<ContractOnly> && !is_gait_model_v<ContractOnly>);
+  static_assert(!is_gait_model_v<NotAnAdapter>);
+  static_assert(!is_gait_model_v<int>);
   CHECK(true);
 }
 

@@ -9,10 +9,18 @@
 #include "cmoe/sim/kinematic_harness.hpp"
 #include "cmoe/sim/locomotion_task.hpp"
 #include "cmoe/sim/mujoco_adapter.hpp"
+#include "cmoe/sim/scripted_gait.hpp"
 #include "cmoe/terrain/generators.hpp"
+
+CMOE_EIGEN_INCLUDE_BEGIN  // GCC bug 105593, see core/types.hpp
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+CMOE_EIGEN_INCLUDE_END
 
 #include <doctest/doctest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <memory>
 
@@ -302,4 +310,145 @@ TEST_CASE("MuJoCo adapter: the benchmark runs in MuJoCo robot by robot against t
   for (std::size_t t = 0; t < 2; ++t)
     for (std::size_t r = 0; r < 4; ++r)
       CHECK(m1.value().terrains[t].episodes[r].progress == m.value().terrains[t].episodes[r].progress);
+  // the scripted gait in both: it walks the harness's flat runway; MuJoCo's robots fall (the
+  // gait has no balance feedback, docs/results.md), episodes recorded all the same
+  c.terrains = {TerrainType::Flat};
+  c.threads = 2;
+  Result<BenchmarkReport> hs = run_benchmark_scripted(c, ScriptedGaitConfig{});
+  Result<BenchmarkReport> ms = run_benchmark_mujoco_scripted(c, ScriptedGaitConfig{});
+  REQUIRE(hs);
+  REQUIRE(ms);
+  int walked = 0;  // (the flat runway's rough ground stops 2 % of the harness's walks)
+  for (const EpisodeRecord& e : hs.value().terrains[0].episodes) walked += e.end == EpisodeEnd::TimeOut && e.progress > 0.6 ? 1 : 0;
+  CHECK(walked >= 3);
+  REQUIRE(ms.value().terrains[0].episodes.size() == 4);
+  for (const EpisodeRecord& e : ms.value().terrains[0].episodes) CHECK(std::isfinite(e.progress));
+  Result<std::vector<BenchmarkAgreement>> gs = compare_benchmarks(hs.value(), ms.value());
+  REQUIRE(gs);
+  CHECK(gs.value()[0].robots == 4);
+  CHECK_FALSE(run_benchmark_mujoco_scripted(c, [] {
+                ScriptedGaitConfig b;
+                b.speed = -1;
+                return b;
+              }()));
+}
+
+namespace {
+// the robot's potential energy (J) at MuJoCo data `d` after mj_kinematics
+double potential_energy(const mjModel* m, const mjData* d) {
+  double u = 0;
+  for (int b = 1; b < m->nbody; ++b) u -= m->body_mass[b] * m->opt.gravity[2] * d->xipos[3 * b + 2];
+  return u;
+}
+Eigen::Isometry3d body_transform(const mjData* d, int b) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) T.linear()(r, c) = d->xmat[9 * b + 3 * r + c];
+    T.translation()(r) = d->xpos[3 * b + r];
+  }
+  return T;
+}
+}  // namespace
+
+static_assert(is_gait_model_v<MujocoAdapter>, "the scripted gait can read MuJoCo's model");
+
+TEST_CASE("MuJoCo adapter: its joint-space load is gravity's, by finite differences of the potential energy") {
+  MujocoAdapter a = make(nullptr);
+  ResetSpec r;
+  r.q = Vector<double>(12);
+  for (Index i = 0; i < 12; ++i) {
+    const JointSpec& j = g1_description().joints[static_cast<std::size_t>(i)];
+    r.q(i) = j.default_position + 0.15 * std::sin(1.7 * static_cast<double>(i) + 0.4);  // a pose off the default
+  }
+  a.reset(r);  // at rest: MuJoCo's bias forces are gravity's alone
+  const mjModel* m = a.model();
+  const MujocoModel& w = a.shared_model();
+  std::unique_ptr<mjData, detail::MjDataDeleter> d(mj_makeData(m));
+  const double eps = 1e-6;
+  // the energy with joint j moved by h; `hold` >= 0: the base moved so that that foot stays put
+  auto energy = [&](std::size_t j, double h, int hold) {
+    std::copy(a.data()->qpos, a.data()->qpos + m->nq, d->qpos);
+    mj_kinematics(m, d.get());
+    const int fb = hold >= 0 ? w.foot_body[static_cast<std::size_t>(hold)] : 0;
+    const Eigen::Isometry3d foot0 = body_transform(d.get(), fb), base0 = body_transform(d.get(), w.pelvis_body);
+    d->qpos[w.qpos_joint[j]] += h;
+    mj_kinematics(m, d.get());
+    if (hold >= 0) {
+      const Eigen::Isometry3d base1 = foot0 * body_transform(d.get(), fb).inverse() * base0;
+      const Eigen::Quaterniond q(base1.linear());
+      for (int k = 0; k < 3; ++k) d->qpos[w.qpos_base + k] = base1.translation()(k);
+      d->qpos[w.qpos_base + 3] = q.w(), d->qpos[w.qpos_base + 4] = q.x(), d->qpos[w.qpos_base + 5] = q.y(), d->qpos[w.qpos_base + 6] = q.z();
+      mj_kinematics(m, d.get());
+      CHECK((body_transform(d.get(), fb).translation() - foot0.translation()).norm() < 1e-12);
+    }
+    return potential_energy(m, d.get());
+  };
+  std::array<Eigen::Matrix<double, 6, 6>, 2> H;
+  std::array<double, 12> load{};
+  // share 0: a leg in the air, the base fixed
+  a.joint_space_model(H, load, {{0.0, 0.0}});
+  for (std::size_t j = 0; j < 12; ++j) {
+    const double fd = (energy(j, eps, -1) - energy(j, -eps, -1)) / (2 * eps);
+    CHECK(load[j] == doctest::Approx(fd).epsilon(1e-5).scale(1.0));
+  }
+  // share 1: each leg carrying the whole robot on its held foot (the other leg's joints locked)
+  for (int k = 0; k < 2; ++k) {
+    std::array<double, 2> shares{};
+    shares[static_cast<std::size_t>(k)] = 1.0;
+    a.joint_space_model(H, load, shares);
+    for (std::size_t i = 0; i < 6; ++i) {
+      const std::size_t j = 6 * static_cast<std::size_t>(k) + i;
+      const double fd = (energy(j, eps, k) - energy(j, -eps, k)) / (2 * eps);
+      CHECK(load[j] == doctest::Approx(fd).epsilon(1e-5).scale(1.0));
+      CHECK(std::abs(load[j]) < 400);  // a whole robot's weight on a leg, not garbage
+    }
+  }
+  // the inertia: M's block of each leg, symmetric, positive definite, the rotors' armature in it
+  for (const auto& h : H) {
+    CHECK((h - h.transpose()).norm() < 1e-12);
+    CHECK(Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>>(h).eigenvalues().minCoeff() > 0);
+    for (int i = 0; i < 6; ++i) CHECK(h(i, i) >= MujocoModelConfig{}.armature);
+  }
+  // half the share, half the way; a non-finite share counts as none
+  std::array<double, 12> l0{}, l1{}, lh{}, lnan{};
+  a.joint_space_model(H, l0, {{0.0, 0.0}});
+  a.joint_space_model(H, l1, {{1.0, 1.0}});
+  a.joint_space_model(H, lh, {{0.5, 0.5}});
+  a.joint_space_model(H, lnan, {{std::nan(""), -3.0}});
+  for (std::size_t k = 0; k < 2; ++k) {  // the body's weight on a leg is tens of N m at some joint
+    double most = 0;
+    for (std::size_t i = 0; i < 6; ++i) most = std::max(most, std::abs(l1[6 * k + i] - l0[6 * k + i]));
+    CHECK(most > 10.0);
+  }
+  for (std::size_t j = 0; j < 12; ++j) {
+    CHECK(lh[j] == doctest::Approx(0.5 * (l0[j] + l1[j])).epsilon(1e-12).scale(1.0));
+    CHECK(lnan[j] == l0[j]);
+  }
+}
+
+TEST_CASE("MuJoCo adapter: the scripted gait reads its model: it holds its planned height and lifts its first swing foot") {
+  MujocoAdapter a = make(nullptr);
+  a.reset(ResetSpec{});
+  ScriptedGait g;
+  g.reset(a);
+  JointCommand cmd = JointCommand::zeros(12);
+  double worst = 0;
+  bool lifted = false;
+  for (int i = 1; i <= 140; ++i) {  // 0.7 s: the settling double support, then single support on the left foot
+    g.command(a, cmd);
+    a.set_joint_command(cmd);
+    a.step();
+    const double t = static_cast<double>(i) * a.physics_dt();
+    // the stance legs carry the weight as planned (the load's support share): the pelvis stays
+    // at the planned height while it is lowered (without the share it sags 4 cm)
+    if (t >= 0.1 && t <= 0.6) worst = std::max(worst, std::abs(a.base_pose().position.z() - g.planned_pelvis().z()));
+    if (t >= 0.62) {
+      lifted = !a.foot(1).contact && a.foot(0).contact;
+      CHECK(a.foot(0).contact_force.z() > 0.8 * a.mass() * 9.81 * 0.5);
+    }
+  }
+  CHECK(worst < 0.01);
+  CHECK(lifted);
+  CHECK(a.illegal_contacts() == 0);
+  CHECK(a.divergences() == 0);
 }

@@ -191,7 +191,7 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
       sp.level = 0;
       sp.difficulty = c.difficulty;
       tasks.back().reset(sims.back(), sp, rngs.back());
-      if constexpr (std::is_same_v<A, KinematicHarness>) {
+      if constexpr (is_gait_model_v<A>) {
         if (gait) {
           gaits.emplace_back(*gait);
           gaits.back().reset(sims.back());
@@ -217,11 +217,11 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
         const std::size_t k = static_cast<std::size_t>(i), g = static_cast<std::size_t>(lo + i);
         if (!alive[k]) continue;
         StepOutcome out;
-        if constexpr (std::is_same_v<A, KinematicHarness>) {
+        if constexpr (is_gait_model_v<A>) {
           if (gait) {
             a.setZero();
             ScriptedGait& sg = gaits[k];
-            out = tasks[k].step_with_commands(sims[k], a, [&sg](const KinematicHarness& h, JointCommand& cmd) { sg.command(h, cmd); }, rngs[k]);
+            out = tasks[k].step_with_commands(sims[k], a, [&sg](const A& h, JointCommand& cmd) { sg.command(h, cmd); }, rngs[k]);
           }
         }
         if (!gait) {
@@ -330,6 +330,24 @@ Result<BenchmarkReport> run_benchmark_on(const BenchmarkConfig& c, const std::fu
   rep.config = c;
   for (std::size_t i = 0; i < c.terrains.size(); ++i)
     rep.terrains.push_back(detail::run_terrain<A>(c, robot, make_adapter, c.terrains[i], static_cast<Index>(i), controller_for));
+  return rep;
+}
+
+/// The same with the scripted gait as the controller, in any simulator the gait can walk
+/// (`is_gait_model_v<A>`): one gait per robot, reset with it, commanding every physics step.
+template <class A>
+Result<BenchmarkReport> run_benchmark_scripted_on(const BenchmarkConfig& c, const ScriptedGaitConfig& gait,
+                                                  const AdapterMaker<A>& make_adapter, const RobotDescription& robot) {
+  static_assert(check_simulator_adapter<A>(), "run_benchmark_scripted_on needs a simulator adapter");
+  static_assert(is_gait_model_v<A>, "run_benchmark_scripted_on needs an adapter the scripted gait can read (is_gait_model_v)");
+  if (Status s = validate(c); !s) return s.error();
+  if (Status s = validate(robot); !s) return s.error();
+  if (Status s = validate(gait); !s) return s.error();
+  if (!make_adapter) return make_error(ErrorCode::InvalidArgument, "run_benchmark_scripted_on", "an adapter maker", "empty");
+  BenchmarkReport rep;
+  rep.config = c;
+  for (std::size_t i = 0; i < c.terrains.size(); ++i)
+    rep.terrains.push_back(detail::run_terrain<A>(c, robot, make_adapter, c.terrains[i], static_cast<Index>(i), {}, &gait));
   return rep;
 }
 

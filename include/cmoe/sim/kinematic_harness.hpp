@@ -296,6 +296,10 @@ class KinematicHarness {
   void set_validated_terrain(std::shared_ptr<const Heightfield> terrain) noexcept { terrain_ = std::move(terrain); }
   const Heightfield* terrain() const noexcept { return terrain_.get(); }
   const HarnessConfig& config() const noexcept { return c_; }
+  /// The legs' kinematics and the robot it simulates (for a controller that reads the model,
+  /// sim/scripted_gait.hpp).
+  const LegGeometry& leg_geometry() const noexcept { return c_.leg; }
+  const RobotDescription& robot() const noexcept { return c_.robot; }
   /// Changes the payload (domain randomisation); takes effect at once.
   void set_payload(double kg) noexcept {
     if (std::isfinite(kg) && kg > -c_.robot.mass) mass_ = c_.robot.mass + kg;

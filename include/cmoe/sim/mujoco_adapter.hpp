@@ -36,10 +36,16 @@
 #include "cmoe/sim/leg_kinematics.hpp"
 #include "cmoe/sim/benchmark.hpp"
 #include "cmoe/sim/mujoco_model.hpp"
+#include "cmoe/sim/scripted_gait.hpp"
 #include "cmoe/sim/vec_env.hpp"
 #include "cmoe/terrain/heightfield.hpp"
 
 #include <mujoco/mujoco.h>
+
+CMOE_EIGEN_INCLUDE_BEGIN  // GCC bug 105593, see core/types.hpp
+#include <Eigen/Core>
+#include <Eigen/LU>
+CMOE_EIGEN_INCLUDE_END
 
 #include <algorithm>  // clamp, copy
 #include <array>      // array
@@ -50,9 +56,12 @@
 #include <mutex>      // mutex, lock_guard
 #include <stdexcept>  // runtime_error
 #include <string>     // string
+#include <type_traits>  // is_same
 #include <vector>     // vector
 
 namespace cmoe {
+
+static_assert(std::is_same_v<mjtNum, double>, "cmoe's MuJoCo adapter needs MuJoCo built with double precision");
 
 struct MujocoAdapterConfig {
   RobotDescription robot = g1_description();
@@ -233,6 +242,9 @@ class MujocoAdapter {
     a.saved_qvel_.assign(nv, 0.0);
     a.saved_act_.assign(static_cast<std::size_t>(a.m_->na), 0.0);
     a.saved_warm_.assign(nv, 0.0);
+    a.scratch_M_.resize(a.m_->nv, a.m_->nv);
+    a.scratch_J_.resize(6, a.m_->nv);
+    a.scratch_S_.resize(a.m_->nv, 6);
     a.reset(ResetSpec{});
     return a;
   }
@@ -396,6 +408,66 @@ class MujocoAdapter {
   /// inertias).
   void set_payload(double kg) noexcept { payload_ = std::isfinite(kg) ? std::clamp(kg, -5.0, 50.0) : 0.0; }
 
+  // ---- a gait model (sim/scripted_gait.hpp, is_gait_model_v) --------------------------------
+  const LegGeometry& leg_geometry() const noexcept { return c_.leg; }
+  const RobotDescription& robot() const noexcept { return c_.robot; }
+  /// MuJoCo holds no feet: the gait keeps a grounded foot where it is.
+  bool foot_pin(int, Eigen::Vector3d&, Eigen::Matrix3d&) const noexcept { return false; }
+  /// Per leg, the joint-space inertia and load at the last MuJoCo step's state: M's block of
+  /// the leg's joints, and MuJoCo's bias forces (gravity, Coriolis) on them blended, by the
+  /// share s of the weight the leg carries, towards the load that holds the whole robot up on
+  /// that leg with its foot held (S^T bias, the pelvis's velocity following from the leg's joint
+  /// rates: v = S q'). Shares: the feet's measured normal forces over both's.
+  /// (The inertia stays the leg's own: S^T M S, the body's inertia seen through a held foot,
+  /// gives a computed-torque controller gains that MuJoCo's soft contacts, under a command held
+  /// for 5 ms, do not hold: the feet chatter and the robot falls in its first double support.)
+  void joint_space_model(std::array<Eigen::Matrix<double, 6, 6>, 2>& H, std::array<double, 12>& load) const {
+    const double fl = std::max(0.0, foot_force_[0].z()), fr = std::max(0.0, foot_force_[1].z());
+    const double total = fl + fr;
+    std::array<double, 2> shares{};
+    if (total > c_.contact_threshold) shares = {{fl / total, fr / total}};
+    joint_space_model(H, load, shares);
+  }
+  /// The same with the legs' shares of the weight given (a controller that knows which feet
+  /// it stands on: the gait's plan).
+  void joint_space_model(std::array<Eigen::Matrix<double, 6, 6>, 2>& H, std::array<double, 12>& load,
+                         const std::array<double, 2>& shares) const {
+    const int nv = m_->nv;
+    Eigen::Matrix<mjtNum, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>& M = scratch_M_;
+    mj_fullM(m_, M.data(), d_->qM);
+    const Eigen::Map<const Eigen::Matrix<mjtNum, Eigen::Dynamic, 1>> bias(d_->qfrc_bias, nv);
+    for (std::size_t k = 0; k < 2; ++k) {
+      const int* dof = &w_->dof_joint[6 * k];
+      Eigen::Matrix<double, 6, 6>& h = H[k];
+      for (int i = 0; i < 6; ++i) {
+        load[6 * k + static_cast<std::size_t>(i)] = bias(dof[i]);
+        for (int j = 0; j < 6; ++j) h(i, j) = M(dof[i], dof[j]);
+      }
+      double share = std::isfinite(shares[k]) ? std::clamp(shares[k], 0.0, 1.0) : 0.0;
+      if (share <= 0) continue;
+      // the foot's 6-D Jacobian; held, A v_base + B q'_leg = 0
+      Eigen::Matrix<mjtNum, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>& J = scratch_J_;
+      mj_jacBody(m_, d_.get(), J.data(), J.data() + 3 * nv, w_->foot_body[k]);
+      Eigen::Matrix<double, 6, 6> A, B;
+      for (int r = 0; r < 6; ++r)
+        for (int j = 0; j < 6; ++j) {
+          A(r, j) = J(r, w_->dof_base + j);
+          B(r, j) = J(r, dof[j]);
+        }
+      Eigen::FullPivLU<Eigen::Matrix<double, 6, 6>> lu(A);
+      if (!lu.isInvertible()) continue;
+      Eigen::Matrix<double, Eigen::Dynamic, 6>& S = scratch_S_;
+      S.setZero();
+      S.middleRows(w_->dof_base, 6) = -lu.solve(B);
+      for (int j = 0; j < 6; ++j) S(dof[j], j) = 1.0;
+      const Eigen::Matrix<double, 6, 1> le = S.transpose() * bias;
+      for (int i = 0; i < 6; ++i) {
+        double& l = load[6 * k + static_cast<std::size_t>(i)];
+        l += share * (le(i) - l);
+      }
+    }
+  }
+
   // ---- beyond the contract -----------------------------------------------------------------
   /// Steps undone because MuJoCo's state diverged.
   Index divergences() const noexcept { return divergences_; }
@@ -477,6 +549,9 @@ class MujocoAdapter {
   std::array<double, 4> penalised_{};
   Index illegal_ = 0, divergences_ = 0;
   std::vector<double> saved_qpos_, saved_qvel_, saved_act_, saved_warm_;
+  // joint_space_model's work space (sized once: no allocation per call)
+  mutable Eigen::Matrix<mjtNum, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> scratch_M_, scratch_J_;
+  mutable Eigen::Matrix<double, Eigen::Dynamic, 6> scratch_S_;
   double saved_time_ = 0;
 };
 
@@ -506,19 +581,15 @@ Result<std::unique_ptr<SimVecEnv<S, MujocoAdapter>>> make_mujoco_vec_env(const S
   return std::unique_ptr<SimVecEnv<S, MujocoAdapter>>(new SimVecEnv<S, MujocoAdapter>(c, m.robot, factory));
 }
 
-/// The paper's benchmark in MuJoCo: the harness benchmark's runways, spawn points and random
-/// streams (so that episodes compare robot by robot, `compare_benchmarks`), each runway's model
-/// loaded once and shared by the robots on it.
-inline Result<BenchmarkReport> run_benchmark_mujoco(const BenchmarkConfig& c,
-                                                    const std::function<BatchController(Index)>& controller_for,
-                                                    const MujocoAdapterConfig& m = {}) {
-  if (Status s = validate(m); !s) return s.error();
+namespace detail {
+// an adapter per robot, each runway's model loaded once (the first robot on it) and shared
+inline AdapterMaker<MujocoAdapter> mujoco_maker(const MujocoAdapterConfig& m) {
   struct Cache {
     std::mutex lock;
     std::map<const Heightfield*, std::shared_ptr<const MujocoModel>> models;
   };
   auto cache = std::make_shared<Cache>();
-  AdapterMaker<MujocoAdapter> make = [cache, m](const std::shared_ptr<const Heightfield>& runway) {
+  return [cache, m](const std::shared_ptr<const Heightfield>& runway) {
     std::shared_ptr<const MujocoModel> w;
     {
       const std::lock_guard<std::mutex> g(cache->lock);
@@ -534,7 +605,24 @@ inline Result<BenchmarkReport> run_benchmark_mujoco(const BenchmarkConfig& c,
     CMOE_ASSERT(a, "run_benchmark_mujoco: an adapter");
     return std::move(a).value();
   };
-  return run_benchmark_on<MujocoAdapter>(c, controller_for, make, m.robot);
+}
+}  // namespace detail
+
+/// The paper's benchmark in MuJoCo: the harness benchmark's runways, spawn points and random
+/// streams (so that episodes compare robot by robot, `compare_benchmarks`), each runway's model
+/// loaded once and shared by the robots on it.
+inline Result<BenchmarkReport> run_benchmark_mujoco(const BenchmarkConfig& c,
+                                                    const std::function<BatchController(Index)>& controller_for,
+                                                    const MujocoAdapterConfig& m = {}) {
+  if (Status s = validate(m); !s) return s.error();
+  return run_benchmark_on<MujocoAdapter>(c, controller_for, detail::mujoco_maker(m), m.robot);
+}
+
+/// The same with the scripted gait as the controller (the harness's run_benchmark_scripted).
+inline Result<BenchmarkReport> run_benchmark_mujoco_scripted(const BenchmarkConfig& c, const ScriptedGaitConfig& gait,
+                                                             const MujocoAdapterConfig& m = {}) {
+  if (Status s = validate(m); !s) return s.error();
+  return run_benchmark_scripted_on<MujocoAdapter>(c, gait, detail::mujoco_maker(m), m.robot);
 }
 
 }  // namespace cmoe

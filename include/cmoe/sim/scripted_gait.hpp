@@ -2,8 +2,10 @@
 #pragma once
 
 /// \file
-/// A scripted walking controller for the kinematic harness: it shows that the harness can be
-/// walked by a controller that knows its model, and it is the flat-ground gait of the harness's
+/// A scripted walking controller for a simulator whose model it can read (`is_gait_model_v`:
+/// the kinematic harness, and MuJoCo through its adapter): it shows that the harness can be
+/// walked by a controller that knows its model, it is the controller both simulators run for
+/// the sim-to-sim comparison, and it is the flat-ground gait of the harness's
 /// credibility tests (a gait that walks on rough ground but does not look at the terrain, so
 /// stairs, gaps and hurdles stop it).
 ///
@@ -45,7 +47,7 @@
 #include "cmoe/core/types.hpp"
 #include "cmoe/robot/robot_state.hpp"
 #include "cmoe/sim/adapter.hpp"
-#include "cmoe/sim/kinematic_harness.hpp"
+#include "cmoe/robot/description.hpp"
 #include "cmoe/sim/leg_kinematics.hpp"
 
 CMOE_EIGEN_INCLUDE_BEGIN  // GCC bug 105593, see core/types.hpp
@@ -57,6 +59,7 @@ CMOE_EIGEN_INCLUDE_END
 #include <array>      // array
 #include <cmath>      // cos, sin, sqrt, atan2
 #include <string>     // to_string
+#include <type_traits>  // void_t, bool_constant
 #include <utility>    // pair, swap
 
 namespace cmoe {
@@ -124,6 +127,43 @@ inline ScriptedGaitConfig terrain_aware_gait() {
   return c;
 }
 
+namespace detail {
+template <class S, class = void>
+struct is_gait_model : std::false_type {};
+template <class S>
+struct is_gait_model<
+    S, std::void_t<decltype(static_cast<LegGeometry>(std::declval<const S&>().leg_geometry())),
+                   decltype(static_cast<const RobotDescription&>(std::declval<const S&>().robot())),
+                   decltype(static_cast<bool>(std::declval<const S&>().foot_pin(0, std::declval<Eigen::Vector3d&>(),
+                                                                                std::declval<Eigen::Matrix3d&>()))),
+                   decltype(std::declval<const S&>().joint_space_model(
+                       std::declval<std::array<Eigen::Matrix<double, 6, 6>, 2>&>(), std::declval<std::array<double, 12>&>()))>>
+    : std::bool_constant<is_simulator_adapter_v<S>> {};
+// optional: joint_space_model(H, load, shares), the legs' shares of the weight given by the gait
+template <class S, class = void>
+struct has_support_model : std::false_type {};
+template <class S>
+struct has_support_model<S, std::void_t<decltype(std::declval<const S&>().joint_space_model(
+                                std::declval<std::array<Eigen::Matrix<double, 6, 6>, 2>&>(),
+                                std::declval<std::array<double, 12>&>(), std::declval<const std::array<double, 2>&>()))>>
+    : std::true_type {};
+}  // namespace detail
+
+/// Whether the scripted gait can walk `S`: an adapter (sim/adapter.hpp) that also gives
+///   LegGeometry leg_geometry()          the legs' kinematics (sim/leg_kinematics.hpp)
+///   const RobotDescription& robot()     joint limits and efforts (the adapter's joint order)
+///   bool foot_pin(int k, Vector3d& p, Matrix3d& R)
+///                                       where foot k is held on the ground, if it is (a
+///                                       simulator without pins returns false: the gait then
+///                                       holds the foot where it is, at its foothold's height)
+///   void joint_space_model(std::array<Matrix<double,6,6>,2>& H, std::array<double,12>& load)
+///                                       per leg the joint-space inertia, and the joint torques
+///                                       that hold the pose against gravity (the supporting
+///                                       legs carrying the body): tau = H q'' + load
+/// The kinematic harness and the MuJoCo adapter are both.
+template <class S>
+inline constexpr bool is_gait_model_v = detail::is_gait_model<S>::value;
+
 /// The scripted gait (see the file comment). Call reset() after the harness is reset, then
 /// command() before every physics step; it walks along the heading the robot had at reset.
 /// The configuration is taken as given (validate() it first).
@@ -132,8 +172,10 @@ class ScriptedGait {
   explicit ScriptedGait(ScriptedGaitConfig c = {}) : c_(c) {}
   const ScriptedGaitConfig& config() const noexcept { return c_; }
 
-  void reset(const KinematicHarness& h) {
-    geometry_ = h.config().leg;
+  template <class Sim>
+  void reset(const Sim& h) {
+    static_assert(is_gait_model_v<Sim>, "ScriptedGait: the simulator must be a gait model (see is_gait_model_v)");
+    geometry_ = h.leg_geometry();
     const BasePose bp = h.base_pose();
     const double yaw = yaw_wxyz(bp.quat_wxyz);
     cy_ = std::cos(yaw);
@@ -160,7 +202,8 @@ class ScriptedGait {
   }
 
   /// The command for the next physics step (adapter order = the harness's).
-  void command(const KinematicHarness& h, JointCommand& cmd) {
+  template <class Sim>
+  void command(const Sim& h, JointCommand& cmd) {
     if (cmd.size() != 12) cmd = JointCommand::zeros(12);
     const double dt = h.physics_dt();
     t_ += dt;
@@ -248,7 +291,8 @@ class ScriptedGait {
 
   // the joint targets at phase time t: both legs from the planned pelvis (upright, along the
   // heading), so that the targets and their rates are smooth; the PD absorbs the rest
-  void targets_at(const KinematicHarness& h, double t, double e, std::array<double, 12>& q) const {
+  template <class Sim>
+  void targets_at(const Sim& h, double t, double e, std::array<double, 12>& q) const {
     const Eigen::Vector3d pelvis = pelvis_at(t, e);
     for (int k = 0; k < 2; ++k) {
       const int side = k == 0 ? 1 : -1;
@@ -285,10 +329,20 @@ class ScriptedGait {
       solve(target_.pitch, 0.0);
       // a foot behind the body that the ankle cannot keep level lifts its heel (toe-off),
       // the foot raised so that the toe stays where it was
-      const JointSpec& ankle = h.config().robot.joints[static_cast<std::size_t>(6 * k + 4)];
+      const JointSpec& ankle = h.robot().joints[static_cast<std::size_t>(6 * k + 4)];
       const double short_by = ankle.lower + 0.05 - qk[4];
       if (short_by > 0) solve(target_.pitch + short_by, sole_front() * std::sin(short_by) + 0.03 * (1 - std::cos(short_by)));
     }
+  }
+
+  // the share of the weight each leg carries as planned: the stance leg all of it in single
+  // support; in double support the pelvis's place between the feet (laterally)
+  std::array<double, 2> support_shares() const {
+    if (phase_ == Phase::Single) return stance_ == 0 ? std::array<double, 2>{{1.0, 0.0}} : std::array<double, 2>{{0.0, 1.0}};
+    const double yl = hold_[0].p.y(), yr = hold_[1].p.y();
+    const double y = pelvis_at(t_, elapsed_).y();
+    const double s = std::abs(yl - yr) > 1e-3 ? std::clamp((y - yr) / (yl - yr), 0.0, 1.0) : 0.5;
+    return {{s, 1.0 - s}};
   }
 
   double sole_front() const { return 0.12; }
@@ -323,7 +377,8 @@ class ScriptedGait {
 
   // plan the double support that leads into single support on stance_, and the step after it
   // (the caller blends the height: dz_)
-  void begin_double_support_plan(const KinematicHarness& h) {
+  template <class Sim>
+  void begin_double_support_plan(const Sim& h) {
     if (phase_ == Phase::Single) {  // from where the single support's plan is now
       x_ = x1_ + v1_ * t_;
       v_ = v1_;
@@ -372,20 +427,22 @@ class ScriptedGait {
     y1_ = st.p.y() - side * c_.inset;
   }
 
-  void begin_single_support(const KinematicHarness& h) {
+  template <class Sim>
+  void begin_single_support(const Sim& h) {
     const double z_before = pelvis_at(t_, elapsed_).z();
     begin_single_support_plan(h);
     dz_ = 0;  // the new phase's own height first, then the blend from the old one
     dz_ = z_before - pelvis_at(0.0, elapsed_).z();
   }
-  void begin_single_support_plan(const KinematicHarness& h) {
+  template <class Sim>
+  void begin_single_support_plan(const Sim& h) {
     phase_ = Phase::Single;
     t_ = 0;
     T_ = Tss_;
     const int o = 1 - stance_;
     lift_ = to_heading(h.foot(o).position);
     // clearance: over the levels the foot left and aims for
-    clear_z_ = path_top(h, lift_, target_.p) + h.config().leg.sole_depth() + c_.clearance;
+    clear_z_ = path_top(h, lift_, target_.p) + h.leg_geometry().sole_depth() + c_.clearance;
     // aware: the swing's rise, move over and descent take shares of its time in proportion to
     // the time each needs at its speed (see swing_at)
     const double rise = std::max(0.0, clear_z_ - lift_.z()) / c_.lift_speed;
@@ -398,7 +455,8 @@ class ScriptedGait {
 
   // the level the swing from a to b must clear: the higher of the two footholds' (and,
   // terrain-aware, the highest ground the sole passes over on the way)
-  double path_top(const KinematicHarness& h, const Eigen::Vector3d& a, const Eigen::Vector3d& b) const {
+  template <class Sim>
+  double path_top(const Sim& h, const Eigen::Vector3d& a, const Eigen::Vector3d& b) const {
     const int o = 1 - stance_;
     double top = std::max(hold_[static_cast<std::size_t>(o)].level, target_.level);
     if (c_.terrain_aware) {
@@ -414,7 +472,8 @@ class ScriptedGait {
   // the next foothold for foot o after stance st: a nominal step (shorter while the gait
   // speeds up) wherever it falls, at the level of the ground under the sole there (the gait
   // knows where it puts its foot down, not what lies between)
-  void plan_foothold(const KinematicHarness& h, const Foothold& st, int o) {
+  template <class Sim>
+  void plan_foothold(const Sim& h, const Foothold& st, int o) {
     const double side = o == 0 ? 1.0 : -1.0;
     double L = c_.step_length * std::clamp(0.4 + v_ / c_.speed, 0.4, 1.0);
     if (steps_ == 0) L *= 0.5;
@@ -450,7 +509,8 @@ class ScriptedGait {
   }
   // how far the ground under a sole at heading-frame (x, y) departs from the plane that fits it
   // best (m), and that plane's pitch along the heading
-  double ground_spread(const KinematicHarness& h, double x, double y, double& pitch) const {
+  template <class Sim>
+  double ground_spread(const Sim& h, double x, double y, double& pitch) const {
     // (over the sole and a margin ahead and behind: an edge there is too close)
     constexpr int nx = 9, ny = 3;
     const double x0 = sole_back() - kEdgeMargin, x1 = sole_front() + kToeMargin, hw = 0.025;
@@ -487,7 +547,8 @@ class ScriptedGait {
   }
   // the highest ground under a level sole whose foot frame is at heading-frame (x, y)
   // (n > 2: on an n x n grid over the sole, not only its corners)
-  double ground_level(const KinematicHarness& h, double x, double y, int n = 2) const {
+  template <class Sim>
+  double ground_level(const Sim& h, double x, double y, int n = 2) const {
     double top = -1e300;
     for (int i = 0; i < n; ++i)
       for (int j = 0; j < n; ++j) {
@@ -537,14 +598,19 @@ class ScriptedGait {
   }
 
   // PD on the targets with the harness's model as feed-forward (see the file comment)
-  void track(const KinematicHarness& h, const std::array<std::array<double, 12>, 3>& q, double dt, JointCommand& cmd) const {
+  template <class Sim>
+  void track(const Sim& h, const std::array<std::array<double, 12>, 3>& q, double dt, JointCommand& cmd) const {
     // computed torque: each joint's error decays as a critically damped second-order system
     // of bandwidth w (the harness's own H and load make it exact up to the step), sent as
     // torque with the PD gains off
-    const RobotDescription& r = h.config().robot;
+    const RobotDescription& r = h.robot();
     std::array<Eigen::Matrix<double, 6, 6>, 2> H;
     std::array<double, 12> load{};
-    h.joint_space_model(H, load);
+    if constexpr (detail::has_support_model<Sim>::value) {
+      h.joint_space_model(H, load, support_shares());
+    } else {
+      h.joint_space_model(H, load);
+    }
     Eigen::Matrix<double, 12, 1> qm, qdm;  // (no allocation per physics step)
     h.joint_positions(qm);
     h.joint_velocities(qdm);
