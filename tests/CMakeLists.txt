@@ -19,6 +19,8 @@ add_executable(cmoe_tests
   main.cpp
   support/alloc_counter.cpp
   support/network_fixture.cpp
+  analysis/gate_recording.cpp
+  analysis/specialisation.cpp
   core/rng.cpp
   core/sincos.cpp
   core/status.cpp
@@ -44,6 +46,7 @@ add_executable(cmoe_tests
   moe/mixture.cpp
   policy/actor_critic.cpp
   policy/observation.cpp
+  io/checkpoint_formats.cpp
   io/deploy_formats.cpp
   io/model_file.cpp
   io/policy_formats.cpp
@@ -144,6 +147,58 @@ if(TARGET cmoe_benchmark)
     set_tests_properties(tool_cmoe_benchmark_mujoco_scripted PROPERTIES PASS_REGULAR_EXPRESSION "robot by robot, harness against MuJoCo")
     add_test(NAME tool_cmoe_benchmark_bad_sim COMMAND cmoe_benchmark --controller zero --sim bullet)
     set_tests_properties(tool_cmoe_benchmark_bad_sim PROPERTIES WILL_FAIL TRUE)
+  endif()
+endif()
+
+# ---- the analysis tool: an untrained mixture's gates recorded, the metrics, the plots ----
+if(TARGET cmoe_analyze)
+  add_test(NAME tool_cmoe_analyze
+           COMMAND cmoe_analyze --untrained cmoe --robots 4 --seconds 1 --every 2 --terrains flat,gap
+                   --out ${CMOE_TEST_TMP_DIR}/analysis)
+  set_tests_properties(tool_cmoe_analyze PROPERTIES FIXTURES_SETUP analysis_out
+                       PASS_REGULAR_EXPRESSION "silhouette .*NMI .*expert ablation")
+  add_test(NAME tool_cmoe_analyze_bad_variant COMMAND cmoe_analyze --untrained huge_moe)
+  set_tests_properties(tool_cmoe_analyze_bad_variant PROPERTIES WILL_FAIL TRUE)
+  add_test(NAME tool_cmoe_analyze_bad_model COMMAND cmoe_analyze ${CMOE_TEST_TMP_DIR}/no_such_model.json)
+  set_tests_properties(tool_cmoe_analyze_bad_model PROPERTIES WILL_FAIL TRUE)
+  find_program(CMOE_PLOT_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+  if(CMOE_PLOT_PYTHON AND CMOE_EXTERNAL_TESTS)
+    add_test(NAME tool_plot_analysis
+             COMMAND ${CMOE_PLOT_PYTHON} ${PROJECT_SOURCE_DIR}/tools/plot_analysis.py ${CMOE_TEST_TMP_DIR}/analysis
+                     --tsne-samples 200)
+    # 77: matplotlib or scikit-learn is not importable, the test is skipped
+    set_tests_properties(tool_plot_analysis PROPERTIES FIXTURES_REQUIRED analysis_out SKIP_RETURN_CODE 77
+                         PASS_REGULAR_EXPRESSION "course_activation.png.*gates_tsne.png.*ablation.png")
+  endif()
+endif()
+
+# ---- the training tool: a short run, its resume, the same run twice gives the same model ----
+if(TARGET cmoe_train)
+  set(_train ${CMOE_TEST_TMP_DIR}/train)
+  set(_train_args --iterations 2 --envs 8 --steps 4 --checkpoint-every 1 --seed 3 --quiet)
+  add_test(NAME tool_cmoe_train COMMAND cmoe_train ${_train_args} --out ${_train}/a)
+  add_test(NAME tool_cmoe_train_again COMMAND cmoe_train ${_train_args} --out ${_train}/b)
+  set_tests_properties(tool_cmoe_train PROPERTIES FIXTURES_SETUP train_a)
+  set_tests_properties(tool_cmoe_train_again PROPERTIES FIXTURES_SETUP train_b)
+  add_test(NAME tool_cmoe_train_deterministic
+           COMMAND ${CMAKE_COMMAND} -E compare_files ${_train}/a/model.cmoe ${_train}/b/model.cmoe)
+  set_tests_properties(tool_cmoe_train_deterministic PROPERTIES FIXTURES_REQUIRED "train_a;train_b")
+  add_test(NAME tool_cmoe_train_resume
+           COMMAND cmoe_train --resume ${_train}/b/checkpoint.cmoe --iterations 3 --envs 8 --steps 4 --seed 3
+                   --out ${_train}/b)
+  set_tests_properties(tool_cmoe_train_resume PROPERTIES FIXTURES_REQUIRED "train_a;train_b;train_deterministic"
+                       PASS_REGULAR_EXPRESSION "iterations 2\\.\\.3")
+  set_tests_properties(tool_cmoe_train_deterministic PROPERTIES FIXTURES_SETUP train_deterministic)
+  add_test(NAME tool_cmoe_train_resume_wrong_envs
+           COMMAND cmoe_train --resume ${_train}/a/checkpoint.cmoe --iterations 3 --envs 9 --steps 4 --out ${_train}/c)
+  set_tests_properties(tool_cmoe_train_resume_wrong_envs PROPERTIES FIXTURES_REQUIRED train_a WILL_FAIL TRUE)
+  add_test(NAME tool_cmoe_train_bad_variant COMMAND cmoe_train --variant huge_moe --out ${_train}/d)
+  set_tests_properties(tool_cmoe_train_bad_variant PROPERTIES WILL_FAIL TRUE)
+  if(TARGET cmoe_analyze)
+    add_test(NAME tool_cmoe_analyze_trained
+             COMMAND cmoe_analyze ${_train}/a/model.cmoe --robots 2 --seconds 0.5 --terrains gap --no-course --no-ablation
+                     --out ${_train}/a/analysis)
+    set_tests_properties(tool_cmoe_analyze_trained PROPERTIES FIXTURES_REQUIRED train_a PASS_REGULAR_EXPRESSION "silhouette")
   endif()
 endif()
 

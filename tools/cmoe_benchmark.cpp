@@ -15,6 +15,7 @@
 
 #include "cmoe/io.hpp"
 #include "cmoe/sim.hpp"
+#include "tool_args.hpp"
 #if defined(CMOE_TOOLS_HAVE_MUJOCO)
 #include "cmoe/sim/mujoco_adapter.hpp"
 #endif
@@ -39,22 +40,7 @@ int usage() {
   return 2;
 }
 
-bool parse_terrain(const std::string& s, cmoe::TerrainType& out) {
-  for (int i = 0; i <= static_cast<int>(cmoe::TerrainType::Mix2); ++i) {
-    const auto t = static_cast<cmoe::TerrainType>(i);
-    if (s == cmoe::to_string(t)) {
-      out = t;
-      return true;
-    }
-  }
-  return false;
-}
-
-bool parse_number(const char* s, double& out) {
-  char* end = nullptr;
-  out = std::strtod(s, &end);
-  return end != s && *end == '\0' && std::isfinite(out);
-}
+using cmoe_tools::parse_number;
 
 }  // namespace
 
@@ -65,22 +51,10 @@ int main(int argc, char** argv) {
   std::vector<std::pair<std::string, double>> override_list;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    auto value = [&](double& out) {
-      if (i + 1 >= argc || !parse_number(argv[i + 1], out)) return false;
-      ++i;
-      return true;
-    };
-    double v = 0;
-    if (a == "--robots" && value(v)) c.robots = static_cast<cmoe::Index>(v);
-    else if (a == "--difficulty" && value(v)) c.difficulty = v;
-    else if (a == "--seconds" && value(v)) c.seconds = v;
-    else if (a == "--speed" && value(v)) c.speed = v;
-    else if (a == "--variants" && value(v)) c.runway_variants = static_cast<cmoe::Index>(v);
-    else if (a == "--threads" && value(v)) c.threads = static_cast<cmoe::Index>(v);
-    else if (a == "--seed" && value(v)) c.seed = static_cast<std::uint64_t>(v);
-    else if (a == "--tilt-limit" && value(v)) c.tilt_limit = v;
-    else if (a == "--no-noise") c.observation_noise = c.height_noise = false;
-    else if (a == "--randomization") c.randomization = true;
+    bool bad = false;
+    if (cmoe_tools::parse_benchmark_option(argc, argv, i, c, bad)) {
+      if (bad) return a == "--terrains" ? 2 : usage();
+    }
     else if (a == "--controller" && i + 1 < argc) controller = argv[++i];
     else if (a == "--sim" && i + 1 < argc) sim = argv[++i];
     else if (a == "--json" && i + 1 < argc) json_path = argv[++i];
@@ -99,23 +73,7 @@ int main(int argc, char** argv) {
       overrides += (overrides.empty() ? "" : ", ") + kv;
       override_list.emplace_back(kv.substr(0, eq), x);
     }
-    else if (a == "--terrains" && i + 1 < argc) {
-      c.terrains.clear();
-      std::string list = argv[++i];
-      std::size_t at = 0;
-      while (at <= list.size()) {
-        const std::size_t comma = list.find(',', at);
-        const std::string name = list.substr(at, comma == std::string::npos ? std::string::npos : comma - at);
-        cmoe::TerrainType t;
-        if (!parse_terrain(name, t)) {
-          std::fprintf(stderr, "--terrains: unknown terrain '%s'\n", name.c_str());
-          return 2;
-        }
-        c.terrains.push_back(t);
-        if (comma == std::string::npos) break;
-        at = comma + 1;
-      }
-    } else if (a == "-h" || a == "--help") {
+    else if (a == "-h" || a == "--help") {
       usage();
       return 0;
     } else if (!a.empty() && a[0] != '-' && model_path.empty()) {
@@ -136,17 +94,8 @@ int main(int argc, char** argv) {
   std::function<cmoe::BatchController(cmoe::Index)> make;
   std::string who;
   if (!model_path.empty()) {
-    auto loaded = cmoe::io::load_network(model_path);
-    if (!loaded) {
-      std::fprintf(stderr, "%s\n", loaded.error().message().c_str());
-      return 1;
-    }
-    const cmoe::ActorCritic<float> model = loaded.value();
-    if (model.layout().actor_size != 527 || model.config.observation.n_actions != 12) {
-      std::fprintf(stderr, "%s: the harness needs 527 actor observations and 12 actions, the model has %ld and %ld\n",
-                   model_path.c_str(), static_cast<long>(model.layout().actor_size), static_cast<long>(model.config.observation.n_actions));
-      return 1;
-    }
+    cmoe::ActorCritic<float> model;
+    if (!cmoe_tools::load_harness_model(model_path, model)) return 1;
     const cmoe::Index batch = (c.robots + c.threads - 1) / c.threads;
     make = [model, batch](cmoe::Index) { return cmoe::model_controller(model, batch); };
     who = model_path;

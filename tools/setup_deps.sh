@@ -6,7 +6,8 @@
 #   tools/setup_deps.sh test     build + clang (the sanitizer build) + python (the tools' tests)
 #                                + MuJoCo (the MuJoCo adapter's tests)
 #   tools/setup_deps.sh mujoco   MuJoCo 2.2.2 and the qhull headers its CMake package needs
-#   tools/setup_deps.sh python   PyTorch and NumPy for the fixture generators in tools/golden/
+#   tools/setup_deps.sh python   PyTorch, NumPy, scikit-learn and Matplotlib: the fixture
+#                                generators in tools/golden/ and the analysis plots
 #
 # As root it runs apt-get; otherwise it prints the apt-get line and exits 1 when something is
 # missing. Nothing is installed when everything is already there.
@@ -17,8 +18,8 @@ for group in "$@"; do
   case "$group" in
     build) want+=(cmake make g++ libeigen3-dev nlohmann-json3-dev doctest-dev) ;;
     test) want+=(cmake make g++ libeigen3-dev nlohmann-json3-dev doctest-dev clang python3-torch
-                 python3-numpy libmujoco-dev libqhull-dev) ;;
-    python) want+=(python3-torch python3-numpy) ;;
+                 python3-numpy python3-sklearn python3-matplotlib libmujoco-dev libqhull-dev) ;;
+    python) want+=(python3-torch python3-numpy python3-sklearn python3-matplotlib) ;;
     mujoco) want+=(libmujoco-dev libqhull-dev) ;;
     bench) want+=(cmake make g++ libeigen3-dev nlohmann-json3-dev doctest-dev libtorch-dev libopenblas-dev) ;;
     *) echo "setup_deps.sh: unknown group '$group' (build, test, python, bench, mujoco)" >&2; exit 2 ;;

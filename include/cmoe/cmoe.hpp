@@ -4,6 +4,7 @@
 /// \file
 /// Umbrella header: every area of cmoe.
 
+#include "cmoe/analysis.hpp"
 #include "cmoe/contrastive.hpp"
 #include "cmoe/core.hpp"
 #include "cmoe/deploy.hpp"

@@ -146,7 +146,7 @@ class Fixtures(unittest.TestCase):
     def regenerate(self, script, names):
         with tempfile.TemporaryDirectory() as d:
             args = [sys.executable, os.path.join(ROOT, "tools", "golden", script)]
-            single = script in ("make_nn_golden.py", "make_contrastive_golden.py", "make_ppo_golden.py")
+            single = script in ("make_nn_golden.py", "make_contrastive_golden.py", "make_ppo_golden.py", "make_analysis_golden.py")
             args.append(os.path.join(d, names[0]) if single else d)
             subprocess.run(args, check=True, stdout=subprocess.DEVNULL)
             for n in names:
@@ -164,6 +164,9 @@ class Fixtures(unittest.TestCase):
 
     def test_ppo_fixture(self):
         self.regenerate("make_ppo_golden.py", ["ppo.json"])
+
+    def test_analysis_fixture(self):
+        self.regenerate("make_analysis_golden.py", ["analysis.json"])
 
 
 class SensitivityFlips(unittest.TestCase):
@@ -183,6 +186,72 @@ class SensitivityFlips(unittest.TestCase):
         self.assertEqual(harness_sensitivity.flips(ref, close, ["a", "b"], "t"), [])
         tied = {"a": self.result(0.1, 0.3), "b": self.result(0.2, 0.4)}  # apart only under the setting
         self.assertEqual(harness_sensitivity.flips(tied, ref, ["a", "b"], "t"), [])
+
+
+
+class PlotAnalysis(unittest.TestCase):
+    """tools/plot_analysis.py on a synthetic cmoe_analyze directory, and its refusals."""
+
+    @staticmethod
+    def write_dir(d, bad_line=False):
+        with open(os.path.join(d, "gates_terrains.csv"), "w") as f:
+            f.write("label,robot,time,x,y,w0,w1,w2\n")
+            for k, name in enumerate(["flat", "gap"]):
+                for i in range(30):
+                    w = [0.1, 0.1, 0.1]
+                    w[k] = 0.8
+                    f.write("%s,%d,%.2f,%.2f,1.5,%g,%g,%g\n" % (name, i % 3, 0.02 * i, 1 + 0.01 * i, *w))
+            if bad_line:
+                f.write("gap,1,0.1\n")
+        with open(os.path.join(d, "gates_course.csv"), "w") as f:
+            f.write("label,robot,time,x,y,w0,w1,w2\n")
+            for i in range(40):
+                f.write("%s,0,%.2f,%.2f,1.5,0.2,0.3,0.5\n" % ("hurdle" if i < 20 else "slope", 0.02 * i, 1 + 0.4 * i))
+        with open(os.path.join(d, "analysis.json"), "w") as f:
+            json.dump({"course": {"labels": ["hurdle", "slope", "stairs_down", "gap"]},
+                       "ablation": {"terrains": [{"terrain": "flat", "success_rate": 0.9, "ablated_success_rate": [0.9, 0.1, 0.8]},
+                                                 {"terrain": "gap", "success_rate": 0.7, "ablated_success_rate": [0.6, 0.7, 0.0]}]}}, f)
+
+    def run_plot(self, args):
+        try:
+            import plot_analysis
+        except SystemExit:
+            self.skipTest("matplotlib or scikit-learn is missing")
+        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()) as err:
+            rc = plot_analysis.main(args)
+        return rc, err.getvalue()
+
+    def test_figures_are_written(self):
+        with tempfile.TemporaryDirectory() as d:
+            self.write_dir(d)
+            log = os.path.join(d, "train.csv")
+            with open(log, "w") as f:
+                f.write("iteration,mean_reward,terrain_level\n0,0.1,0\n1,0.3,0.4\n")
+            rc, err = self.run_plot([d, "--tsne-samples", "40", "--training", log])
+            self.assertEqual(rc, 0, err)
+            for n in ("course_activation.png", "gates_tsne.png", "ablation.png", "training_curves.png"):
+                p = os.path.join(d, n)
+                self.assertTrue(os.path.getsize(p) > 5000, n)
+                with open(p, "rb") as f:
+                    self.assertEqual(f.read(8), b"\x89PNG\r\n\x1a\n", n)
+
+    def test_bad_inputs_are_named(self):
+        with tempfile.TemporaryDirectory() as d:
+            self.write_dir(d, bad_line=True)
+            rc, err = self.run_plot([d])
+            self.assertEqual(rc, 1)
+            self.assertIn("gates_terrains.csv:62", err)
+            os.remove(os.path.join(d, "analysis.json"))
+            rc, err = self.run_plot([d])
+            self.assertEqual(rc, 1)
+            self.assertIn("analysis.json: missing", err)
+            self.write_dir(d)
+            log = os.path.join(d, "train.csv")
+            with open(log, "w") as f:
+                f.write("iteration,mean_reward\n0,1\n")
+            rc, err = self.run_plot([d, "--training", log])
+            self.assertEqual(rc, 1)
+            self.assertIn("terrain_level", err)
 
 
 if __name__ == "__main__":

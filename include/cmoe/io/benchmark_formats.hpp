@@ -56,7 +56,7 @@ inline Json benchmark_report_json(const BenchmarkReport& r) {
       end.push_back(cmoe::to_string(e.end));
       left.push_back(e.left_runway);
     }
-    terrains.push_back(Json{{"terrain", cmoe::to_string(t.terrain)},
+    terrains.push_back(Json{{"terrain", t.name.empty() ? std::string(cmoe::to_string(t.terrain)) : t.name},
                             {"robots", t.robots},
                             {"successes", t.successes},
                             {"success_rate", t.success_rate},
@@ -80,7 +80,7 @@ inline std::string benchmark_table(const BenchmarkReport& r) {
                 "ends (illegal/tilt/gap/time)");
   s += line;
   for (const TerrainResult& t : r.terrains) {
-    std::snprintf(line, sizeof line, "%-12s %8.3f   [%.3f, %.3f] %8.2f m %6.2f m/s %ld/%ld/%ld/%ld\n", cmoe::to_string(t.terrain),
+    std::snprintf(line, sizeof line, "%-12s %8.3f   [%.3f, %.3f] %8.2f m %6.2f m/s %ld/%ld/%ld/%ld\n", (t.name.empty() ? std::string(cmoe::to_string(t.terrain)) : t.name).c_str(),
                   t.success_rate, t.success_ci.low, t.success_ci.high, t.mean_distance, t.mean_speed,
                   static_cast<long>(t.ends[1]), static_cast<long>(t.ends[2]), static_cast<long>(t.ends[3]),
                   static_cast<long>(t.ends[4]));

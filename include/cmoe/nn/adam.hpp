@@ -109,6 +109,8 @@ class Adam {
     }
   }
 
+  /// The parameter tensors' names, in order (for checkpoints).
+  const std::vector<std::string>& names() const noexcept { return names_; }
   /// First-moment estimates, one per parameter tensor (for checkpoints).
   std::vector<Matrix<S>>& exp_avg() noexcept { return exp_avg_; }
   const std::vector<Matrix<S>>& exp_avg() const noexcept { return exp_avg_; }

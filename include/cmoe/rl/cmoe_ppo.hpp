@@ -152,9 +152,14 @@ class CmoePpo {
   Index batch_size() const noexcept { return batch_; }
   Index minibatch_size() const noexcept { return mb_; }
   std::int64_t updates() const noexcept { return updates_; }  ///< updates done
+  /// Sets the update counter (when restoring a checkpoint: it gates the prototypes' freeze).
+  void set_updates(std::int64_t n) noexcept { updates_ = n; }
   Adam<S>& optimizer() noexcept { return adam_; }
   Adam<S>& state_estimator_optimizer() noexcept { return se_adam_; }
   Adam<S>& terrain_estimator_optimizer() noexcept { return te_adam_; }
+  const Adam<S>& optimizer() const noexcept { return adam_; }
+  const Adam<S>& state_estimator_optimizer() const noexcept { return se_adam_; }
+  const Adam<S>& terrain_estimator_optimizer() const noexcept { return te_adam_; }
 
   /// One update from a full storage (returns and advantages computed), its randomness drawn
   /// from `rng`: the permutation first, then per minibatch the policy, state-estimator and

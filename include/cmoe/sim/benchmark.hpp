@@ -18,6 +18,11 @@
 /// A controller is a batch policy: actor observations (n_obs x B) in, actions (n_actions x B)
 /// out; `model_controller` wraps an ActorCritic (the action mean). `run_benchmark_scripted`
 /// runs the scripted gait (sim/scripted_gait.hpp) instead, at the physics rate.
+///
+/// A `BenchmarkObserver` sees every robot after every policy step (position, time, which
+/// thread's controller acted for it and in which column): with `model_controller`'s gate
+/// output it records gate activations per step (analysis/gate_recording.hpp). `run_course`
+/// runs the same on a mixed course (`make_course`; the paper's `paper_mixed_course()`).
 
 #include "cmoe/core/rng.hpp"
 #include "cmoe/core/status.hpp"
@@ -101,6 +106,7 @@ struct EpisodeRecord {
 /// The result on one terrain.
 struct TerrainResult {
   TerrainType terrain = TerrainType::Flat;
+  std::string name;  ///< what the tables call it: the terrain's name, or a course's
   Index robots = 0, successes = 0;
   double success_rate = 0;
   Interval success_ci;
@@ -120,12 +126,17 @@ struct BenchmarkReport {
 using BatchController = std::function<void(const Matrix<float>& obs, Matrix<float>& actions)>;
 
 /// The action mean of a model (inference workspace sized for `max_batch`). The returned
-/// callable owns a copy of the model; it is not thread-safe (one per thread).
-inline BatchController model_controller(const ActorCritic<float>& model, Index max_batch) {
+/// callable owns a copy of the model; it is not thread-safe (one per thread). `ablation`
+/// removes an expert (the paper's ablation, moe/mixture.hpp); `gates`, when given,
+/// receives the gate weights of every call (n_experts x batch; Base: ones), for an observer
+/// that records them (BenchmarkObserver; it must outlive the controller).
+inline BatchController model_controller(const ActorCritic<float>& model, Index max_batch, const ExpertAblation& ablation = {},
+                                        Matrix<float>* gates = nullptr) {
   auto m = std::make_shared<ActorCritic<float>>(model);
   auto ws = std::make_shared<ActorCriticWorkspace<float>>(make_workspace(*m, max_batch, WorkspaceKind::Inference));
-  return [m, ws](const Matrix<float>& obs, Matrix<float>& actions) {
-    actions = act(*m, *ws, obs);
+  return [m, ws, ablation, gates](const Matrix<float>& obs, Matrix<float>& actions) {
+    actions = act(*m, *ws, obs, ablation);
+    if (gates) *gates = gate_weights(*ws);
   };
 }
 
@@ -138,22 +149,48 @@ inline BatchController zero_controller() {
 template <class A>
 using AdapterMaker = std::function<A(const std::shared_ptr<const Heightfield>& runway)>;
 
+/// One robot after one policy step, as a benchmark observer sees it.
+struct BenchmarkStep {
+  Index terrain_index = 0;  ///< into the run's terrains (0 for a course)
+  Index robot = 0;          ///< the benchmark's robot index
+  Index thread = 0;         ///< the thread that stepped it (the one whose controller acted)
+  Index column = 0;         ///< its column in that controller's batch
+  Index step = 0;           ///< policy steps into the episode (1: after the first)
+  double time = 0;          ///< episode time (s)
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  ///< base, world (m)
+  double progress = 0;      ///< forward progress (m)
+};
+/// Called after every policy step of every robot still walking, from the benchmark's threads
+/// (concurrently: keep per-thread state, `BenchmarkStep::thread`).
+using BenchmarkObserver = std::function<void(const BenchmarkStep&)>;
+
 namespace detail {
 // one terrain's robots, start to end, each in an adapter from `make_adapter`;
 // controller_for(thread) gives each thread its controller (gait: the scripted gait's
 // configuration instead, on the harness only)
+// what else a terrain's run takes: the scripted gait's configuration instead of a controller
+// (gait models only), an observer, a runway maker instead of the terrain's runways (a course)
+struct TerrainRunOptions {
+  const ScriptedGaitConfig* gait = nullptr;
+  const BenchmarkObserver* observe = nullptr;
+  std::function<Heightfield(Rng&)> runway;
+  std::string name;
+};
+
 template <class A>
 TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robot, const AdapterMaker<A>& make_adapter,
                           TerrainType t, Index terrain_index, const std::function<BatchController(Index)>& controller_for,
-                          const ScriptedGaitConfig* gait = nullptr) {
+                          const TerrainRunOptions& opt = {}) {
+  const ScriptedGaitConfig* gait = opt.gait;
   TerrainResult res;
   res.terrain = t;
+  res.name = opt.name.empty() ? std::string(to_string(t)) : opt.name;
   res.robots = c.robots;
   // the runways
   std::vector<std::shared_ptr<const Heightfield>> runways;
   Rng trng(c.seed * 1000003ull + static_cast<std::uint64_t>(terrain_index) * 7919ull + 17ull);
   for (Index v = 0; v < c.runway_variants; ++v)
-    runways.push_back(std::make_shared<Heightfield>(make_runway(t, c.difficulty, trng).field));
+    runways.push_back(std::make_shared<Heightfield>(opt.runway ? opt.runway(trng) : make_runway(t, c.difficulty, trng).field));
   TaskConfig tc;
   tc.commands.fixed = true;
   tc.commands.fixed_vx = c.speed;
@@ -230,6 +267,18 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
         }
         progress[g] = tasks[k].progress();
         walked[g] = tasks[k].episode_time();
+        if (opt.observe && *opt.observe) {
+          BenchmarkStep st;
+          st.terrain_index = terrain_index;
+          st.robot = lo + i;
+          st.thread = thread;
+          st.column = i;
+          st.step = s + 1;
+          st.time = walked[g];
+          st.position = tasks[k].state().base_position;
+          st.progress = progress[g];
+          (*opt.observe)(st);
+        }
         const bool off = c.leaving_runway_fails && std::abs(tasks[k].state().base_position.y() - 1.5) > 1.5;
         if (out.terminated || out.truncated || off) {
           alive[k] = 0;
@@ -297,21 +346,65 @@ inline Result<BenchmarkReport> run_benchmark_scripted(const BenchmarkConfig& c, 
   rep.config = c;
   for (std::size_t i = 0; i < c.terrains.size(); ++i)
     rep.terrains.push_back(
-        detail::run_terrain<KinematicHarness>(c, hc.robot, detail::harness_maker(hc), c.terrains[i], static_cast<Index>(i), {}, &gait));
+        detail::run_terrain<KinematicHarness>(c, hc.robot, detail::harness_maker(hc), c.terrains[i], static_cast<Index>(i), {},
+                                              detail::TerrainRunOptions{&gait, nullptr, {}, {}}));
   return rep;
 }
 
-/// Runs the benchmark; `controller_for(thread)` builds each thread's controller.
+/// Runs the benchmark; `controller_for(thread)` builds each thread's controller; `observe`, when
+/// set, sees every robot after every policy step.
 inline Result<BenchmarkReport> run_benchmark(const BenchmarkConfig& c, const std::function<BatchController(Index)>& controller_for,
-                                             const HarnessConfig& hc = {}) {
+                                             const HarnessConfig& hc = {}, const BenchmarkObserver& observe = {}) {
   if (Status s = validate(c); !s) return s.error();
   if (Status s = validate(hc); !s) return s.error();
+  if (!controller_for) return make_error(ErrorCode::InvalidArgument, "run_benchmark", "a controller", "empty");
   BenchmarkReport rep;
   rep.config = c;
   for (std::size_t i = 0; i < c.terrains.size(); ++i)
     rep.terrains.push_back(detail::run_terrain<KinematicHarness>(c, hc.robot, detail::harness_maker(hc), c.terrains[i],
-                                                                 static_cast<Index>(i), controller_for));
+                                                                 static_cast<Index>(i), controller_for,
+                                                                 detail::TerrainRunOptions{nullptr, &observe, {}, {}}));
   return rep;
+}
+
+/// The segment of a course under world x, from the segments' starts (0 before the second's).
+inline Index course_segment_at(const std::vector<double>& segment_x, double x) noexcept {
+  Index k = 0;
+  for (std::size_t i = 1; i < segment_x.size(); ++i)
+    if (x >= segment_x[i]) k = static_cast<Index>(i);
+  return k;
+}
+
+/// A mixed course and where its segments start.
+struct CourseRun {
+  TerrainResult result;            ///< named "course"; BenchmarkConfig::terrains is not used
+  std::vector<double> segment_x;   ///< each segment's start along x (m)
+  /// The segment under world x (0 before the second's start).
+  Index segment_at(double x) const noexcept { return course_segment_at(segment_x, x); }
+};
+
+/// The benchmark's robots on a course of segments (make_course; the paper's mixed course is
+/// `paper_mixed_course()`), `c.runway_variants` draws of it; everything else as run_benchmark.
+/// The robots start at `c.spawn_x`, on the first segment's platform.
+inline Result<CourseRun> run_course(const BenchmarkConfig& c, const std::vector<CourseSegment>& segments,
+                                    const std::function<BatchController(Index)>& controller_for, const HarnessConfig& hc = {},
+                                    const BenchmarkObserver& observe = {}) {
+  if (Status s = validate(c); !s) return s.error();
+  if (Status s = validate(hc); !s) return s.error();
+  if (!controller_for) return make_error(ErrorCode::InvalidArgument, "run_course", "a controller", "empty");
+  if (segments.empty()) return make_error(ErrorCode::InvalidArgument, "segments", "at least one", "none");
+  for (std::size_t i = 0; i < segments.size(); ++i)
+    if (!(segments[i].length >= 2.0 && segments[i].length <= 100.0))
+      return make_error(ErrorCode::OutOfRange, "segments[" + std::to_string(i) + "].length", "in [2, 100] m",
+                        std::to_string(segments[i].length));
+  CourseRun run;
+  {
+    Rng probe(1);  // the starts depend on the lengths only
+    (void)make_course(segments, probe, &run.segment_x);
+  }
+  detail::TerrainRunOptions o{nullptr, &observe, [segments](Rng& rng) { return make_course(segments, rng); }, "course"};
+  run.result = detail::run_terrain<KinematicHarness>(c, hc.robot, detail::harness_maker(hc), TerrainType::Flat, 0, controller_for, o);
+  return run;
 }
 
 /// Runs the benchmark in any simulator: `make_adapter(runway)` builds each robot's adapter (from
@@ -320,7 +413,8 @@ inline Result<BenchmarkReport> run_benchmark(const BenchmarkConfig& c, const std
 /// controller's episodes can be compared robot by robot (`EpisodeRecord`).
 template <class A>
 Result<BenchmarkReport> run_benchmark_on(const BenchmarkConfig& c, const std::function<BatchController(Index)>& controller_for,
-                                         const AdapterMaker<A>& make_adapter, const RobotDescription& robot) {
+                                         const AdapterMaker<A>& make_adapter, const RobotDescription& robot,
+                                         const BenchmarkObserver& observe = {}) {
   static_assert(check_simulator_adapter<A>(), "run_benchmark_on needs a simulator adapter");
   if (Status s = validate(c); !s) return s.error();
   if (Status s = validate(robot); !s) return s.error();
@@ -329,7 +423,8 @@ Result<BenchmarkReport> run_benchmark_on(const BenchmarkConfig& c, const std::fu
   BenchmarkReport rep;
   rep.config = c;
   for (std::size_t i = 0; i < c.terrains.size(); ++i)
-    rep.terrains.push_back(detail::run_terrain<A>(c, robot, make_adapter, c.terrains[i], static_cast<Index>(i), controller_for));
+    rep.terrains.push_back(detail::run_terrain<A>(c, robot, make_adapter, c.terrains[i], static_cast<Index>(i), controller_for,
+                                                  detail::TerrainRunOptions{nullptr, &observe, {}, {}}));
   return rep;
 }
 
@@ -347,7 +442,8 @@ Result<BenchmarkReport> run_benchmark_scripted_on(const BenchmarkConfig& c, cons
   BenchmarkReport rep;
   rep.config = c;
   for (std::size_t i = 0; i < c.terrains.size(); ++i)
-    rep.terrains.push_back(detail::run_terrain<A>(c, robot, make_adapter, c.terrains[i], static_cast<Index>(i), {}, &gait));
+    rep.terrains.push_back(detail::run_terrain<A>(c, robot, make_adapter, c.terrains[i], static_cast<Index>(i), {},
+                                                  detail::TerrainRunOptions{&gait, nullptr, {}, {}}));
   return rep;
 }
 

@@ -23,6 +23,7 @@
 #include <functional>  // function
 #include <type_traits>  // is_same_v
 #include <memory>      // shared_ptr, make_shared
+#include <string>      // to_string
 #include <thread>      // thread
 #include <vector>      // vector
 
@@ -133,6 +134,27 @@ class SimVecEnv final : public VecEnv<S> {
   Index level(Index e) const { return levels_[static_cast<std::size_t>(e)]; }
   TerrainType terrain(Index e) const {
     return c_.curriculum.types[static_cast<std::size_t>(columns_[static_cast<std::size_t>(e)])];
+  }
+  /// Every environment's curriculum level, and their random streams (for checkpoints).
+  const std::vector<Index>& levels() const noexcept { return levels_; }
+  std::vector<Rng::State> rng_states() const {
+    std::vector<Rng::State> s;
+    for (const Rng& r : rngs_) s.push_back(r.state());
+    return s;
+  }
+  /// Restores them (a resumed run: the next episodes start at these levels, on these
+  /// streams). Errors: a count other than n_envs, a level outside [0, n_levels).
+  Status restore(const std::vector<Index>& levels, const std::vector<Rng::State>& rngs) {
+    if (static_cast<Index>(levels.size()) != c_.n_envs || static_cast<Index>(rngs.size()) != c_.n_envs)
+      return make_error(ErrorCode::SizeMismatch, "levels/rngs", std::to_string(c_.n_envs) + " environments",
+                        std::to_string(levels.size()) + " / " + std::to_string(rngs.size()));
+    for (std::size_t e = 0; e < levels.size(); ++e)
+      if (levels[e] < 0 || levels[e] >= c_.curriculum.n_levels)
+        return make_error(ErrorCode::OutOfRange, "levels[" + std::to_string(e) + "]",
+                          "in [0, " + std::to_string(c_.curriculum.n_levels) + ")", std::to_string(levels[e]));
+    levels_ = levels;
+    for (std::size_t e = 0; e < rngs.size(); ++e) rngs_[e].set_state(rngs[e]);
+    return {};
   }
   /// Mean terrain level over the environments.
   double mean_level() const {

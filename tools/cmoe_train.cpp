@@ -1,0 +1,219 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// cmoe_train: trains a Base, Vanilla MoE or CMoE policy on the kinematic harness with the CMoE
+// update (PPO, the estimators' losses, CMoE's contrastive loss), on the paper's 8 terrains with
+// the terrain curriculum.
+//
+//   cmoe_train [--variant cmoe|vanilla_moe|base] [--size official|small] [--envs N]
+//              [--iterations K] [--steps T] [--threads T] [--seed S] [--out DIR]
+//              [--checkpoint-every K] [--resume CHECKPOINT] [--quiet]
+//
+// Writes DIR/log.csv (one row per iteration: the reward, the terrain level and the update's
+// losses, for tools/plot_analysis.py --training), DIR/checkpoint.cmoe every K iterations and at
+// the end (a model file with the optimisers, the random streams and the environments' levels:
+// --resume continues from it), DIR/model.cmoe (the policy, for cmoe_benchmark / cmoe_analyze).
+// A progress bar with the ETA and live statistics goes to stderr.
+//
+// Deterministic per seed and thread count: the environments draw from one stream each and the
+// update's matrix products split their work by blocks, not by sums. A resumed run continues
+// the model, the optimisers, the learning rate, the random streams and the curriculum levels;
+// the episodes in flight when the checkpoint was written start again.
+
+#include "cmoe/cmoe.hpp"
+#include "cmoe/io/checkpoint_formats.hpp"
+#include "tool_args.hpp"
+
+#if defined(CMOE_TOOLS_HAVE_OPENMP)
+#include <omp.h>
+#endif
+#include <unistd.h>  // isatty
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+namespace {
+
+int usage() {
+  std::fprintf(stderr,
+               "usage: cmoe_train [--variant cmoe|vanilla_moe|base] [--size official|small] [--envs N]\n"
+               "         [--iterations K] [--steps T] [--threads T] [--seed S] [--out DIR]\n"
+               "         [--checkpoint-every K] [--resume CHECKPOINT] [--quiet]\n");
+  return 2;
+}
+
+// the configuration this machine trains within the hour: the authors' structure at a quarter
+// of the widths (the estimators and the gate as the authors'); Base widened to about the
+// mixture's parameters
+cmoe::ActorCriticConfig small_config(cmoe::PolicyVariant v) {
+  cmoe::ActorCriticConfig c = cmoe::official_config(v);
+  c.actor_hidden = {128, 64, 32};
+  c.critic_hidden = {256, 128, 64};
+  if (v == cmoe::PolicyVariant::Base) c.actor_hidden = {256, 192, 96};
+  return c;
+}
+
+std::string duration(double s) {
+  char b[32];
+  if (!(s >= 0) || s > 1e7) return "?";
+  if (s < 60) std::snprintf(b, sizeof b, "%.0fs", s);
+  else if (s < 3600) std::snprintf(b, sizeof b, "%dm%02ds", static_cast<int>(s) / 60, static_cast<int>(s) % 60);
+  else std::snprintf(b, sizeof b, "%dh%02dm", static_cast<int>(s) / 3600, (static_cast<int>(s) / 60) % 60);
+  return b;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string variant_name = "cmoe", size = "small", out = "train", resume;
+  double envs = 256, iterations = 500, steps = 24, threads = 2, seed = 1, every = 25;
+  bool quiet = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto number = [&](double& v) {
+      if (i + 1 >= argc || !cmoe_tools::parse_number(argv[i + 1], v)) return false;
+      ++i;
+      return true;
+    };
+    if (a == "--variant" && i + 1 < argc) variant_name = argv[++i];
+    else if (a == "--size" && i + 1 < argc) size = argv[++i];
+    else if (a == "--out" && i + 1 < argc) out = argv[++i];
+    else if (a == "--resume" && i + 1 < argc) resume = argv[++i];
+    else if (a == "--quiet") quiet = true;
+    else if (a == "--envs" && number(envs)) {}
+    else if (a == "--iterations" && number(iterations)) {}
+    else if (a == "--steps" && number(steps)) {}
+    else if (a == "--threads" && number(threads)) {}
+    else if (a == "--seed" && number(seed)) {}
+    else if (a == "--checkpoint-every" && number(every)) {}
+    else if (a == "-h" || a == "--help") {
+      usage();
+      return 0;
+    } else {
+      return usage();
+    }
+  }
+  cmoe::PolicyVariant variant{};
+  if (!cmoe::policy_variant_from_string(variant_name, variant)) {
+    std::fprintf(stderr, "--variant: unknown variant '%s' (cmoe, vanilla_moe, base)\n", variant_name.c_str());
+    return 2;
+  }
+  if (size != "official" && size != "small") {
+    std::fprintf(stderr, "--size: '%s' is not official or small\n", size.c_str());
+    return 2;
+  }
+  if (!(iterations >= 1 && iterations <= 1e7) || !(every >= 1) || !(seed >= 0)) {
+    std::fprintf(stderr, "--iterations, --checkpoint-every: at least 1; --seed: >= 0\n");
+    return 2;
+  }
+  if (!cmoe_tools::make_out_dir(out)) return 1;
+
+  // the model: fresh, or the checkpoint's
+  cmoe::Rng rng(static_cast<std::uint64_t>(seed));
+  cmoe::ActorCritic<float> model;
+  if (resume.empty()) {
+    model = cmoe::make_actor_critic<float>(size == "small" ? small_config(variant) : cmoe::official_config(variant), rng);
+  } else {
+    auto m = cmoe::io::load_model<cmoe::ActorCritic<float>>(resume);
+    if (!m) {
+      std::fprintf(stderr, "%s\n", m.error().message().c_str());
+      return 1;
+    }
+    model = std::move(m).value();
+  }
+  // the environments
+  cmoe::SimVecEnvConfig ec;
+  ec.n_envs = static_cast<cmoe::Index>(envs);
+  ec.threads = static_cast<cmoe::Index>(threads);
+  ec.seed = static_cast<std::uint64_t>(seed);
+  auto env = cmoe::make_harness_vec_env<float>(ec);
+  if (!env) {
+    std::fprintf(stderr, "%s\n", env.error().message().c_str());
+    return 2;
+  }
+  cmoe::PpoConfig pc = cmoe::official_ppo_config();
+  pc.n_steps = static_cast<cmoe::Index>(steps);
+  auto runner = cmoe::make_on_policy_runner(model, *env.value(), pc);
+  if (!runner) {
+    std::fprintf(stderr, "%s\n", runner.error().message().c_str());
+    return 2;
+  }
+  cmoe::io::TrainingState state;
+  state.run = {{"variant", variant_name}, {"size", size},   {"envs", ec.n_envs},
+               {"steps", pc.n_steps},     {"seed", ec.seed}, {"threads", ec.threads}};
+  if (!resume.empty()) {
+    if (cmoe::Status s = cmoe::io::restore_checkpoint(resume, runner.value().ppo(), state); !s) {
+      std::fprintf(stderr, "%s\n", s.message().c_str());
+      return 1;
+    }
+    if (cmoe::Status s = env.value()->restore(state.levels, state.env_rngs); !s) {
+      std::fprintf(stderr, "%s: %s (resume with the run's --envs)\n", resume.c_str(), s.message().c_str());
+      return 1;
+    }
+    rng.set_state(state.rng);
+  }
+#if defined(CMOE_TOOLS_HAVE_OPENMP)
+  Eigen::setNbThreads(static_cast<int>(threads));  // the update's products on every core
+#endif
+  const std::int64_t first = state.iteration, last = static_cast<std::int64_t>(iterations);
+  const std::string log_path = out + "/log.csv";
+  std::ofstream log(log_path, first > 0 ? std::ios::app : std::ios::trunc);
+  if (!log) {
+    std::fprintf(stderr, "%s: cannot write\n", log_path.c_str());
+    return 1;
+  }
+  if (first == 0)
+    log << "iteration,mean_reward,mean_episode_return,mean_episode_length,terrain_level,surrogate_loss,value_loss,"
+           "contrastive_loss,estimator_loss,kl,learning_rate,collection_s,update_s\n";
+  std::fprintf(stderr, "cmoe_train: %s (%s, %ld parameters), %ld environments x %ld steps, %ld threads, seed %ld, iterations %ld..%ld\n",
+               variant_name.c_str(), size.c_str(), static_cast<long>(cmoe::parameter_count(model)), static_cast<long>(ec.n_envs),
+               static_cast<long>(pc.n_steps), static_cast<long>(ec.threads), static_cast<long>(ec.seed), static_cast<long>(first),
+               static_cast<long>(last));
+  auto save = [&](std::int64_t done) {
+    state.iteration = done;
+    state.rng = rng.state();
+    state.levels = env.value()->levels();
+    state.env_rngs = env.value()->rng_states();
+    if (cmoe::Status s = cmoe::io::save_checkpoint(out + "/checkpoint.cmoe", model, runner.value().ppo(), state); !s) {
+      std::fprintf(stderr, "\n%s\n", s.message().c_str());
+      return false;
+    }
+    return true;
+  };
+  const bool tty = isatty(2) != 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  double reward_avg = 0;
+  for (std::int64_t i = first; i < last; ++i) {
+    const cmoe::IterationStats it = runner.value().iterate(rng);
+    if (!it.update.status.ok()) std::fprintf(stderr, "\niteration %ld: %s\n", static_cast<long>(i), it.update.status.message().c_str());
+    const double level = env.value()->mean_level();
+    reward_avg = i == first ? it.mean_reward : 0.9 * reward_avg + 0.1 * it.mean_reward;
+    char row[512];
+    std::snprintf(row, sizeof row, "%ld,%.6g,%.6g,%.6g,%.4f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.3f,%.3f\n", static_cast<long>(i + 1),
+                  it.mean_reward, it.mean_episode_return, it.mean_episode_length, level, it.update.surrogate_loss,
+                  it.update.value_loss, it.update.contrastive_loss, it.update.state_estimator_loss + it.update.terrain_estimator_loss,
+                  it.update.kl_mean, it.update.learning_rate, it.collection_seconds, it.update_seconds);
+    log << row << std::flush;
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double per = elapsed / static_cast<double>(i + 1 - first);
+    const double eta = per * static_cast<double>(last - i - 1);
+    if (!quiet && (tty || (i + 1) % 10 == 0 || i + 1 == last)) {
+      const int width = 24, filled = static_cast<int>(width * static_cast<double>(i + 1) / static_cast<double>(last));
+      std::string bar(static_cast<std::size_t>(filled), '=');
+      bar.resize(static_cast<std::size_t>(width), ' ');
+      std::fprintf(stderr, "%s[%s] %ld/%ld %3.0f%% | %.2f s/it | ETA %s | reward %.4f | level %.2f | kl %.4f | lr %.1e%s",
+                   tty ? "\r" : "", bar.c_str(), static_cast<long>(i + 1), static_cast<long>(last),
+                   100.0 * static_cast<double>(i + 1) / static_cast<double>(last), per, duration(eta).c_str(), reward_avg, level,
+                   it.update.kl_mean, it.update.learning_rate, tty ? "   " : "\n");
+    }
+    if ((i + 1) % static_cast<std::int64_t>(every) == 0 && i + 1 < last && !save(i + 1)) return 1;
+  }
+  if (!quiet && tty) std::fprintf(stderr, "\n");
+  if (!save(last)) return 1;
+  if (cmoe::Status s = cmoe::io::save_model(model, out + "/model.cmoe", cmoe::io::Encoding::MessagePack, {{"training", state.run}}); !s) {
+    std::fprintf(stderr, "%s\n", s.message().c_str());
+    return 1;
+  }
+  std::fprintf(stderr, "cmoe_train: wrote %s/model.cmoe, %s/checkpoint.cmoe and %s\n", out.c_str(), out.c_str(), log_path.c_str());
+  return 0;
+}
