@@ -101,9 +101,10 @@ if(CMOE_UNITY_TESTS)
 endif()
 doctest_discover_tests(cmoe_tests)
 
-# ---- the reduced-precision kernels on the other instruction sets (x86: AVX2, SSE2; and the
-# plain loops), where the unit tests above run the widest the machine has ----
-if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
+# ---- the reduced-precision kernels on every instruction set (x86: AVX-512 and AVX2 where the
+# machine runs them, SSE2; and the plain loops), where the unit tests above run the one the
+# build targets (-march=native: the widest the machine has) ----
+if(CMOE_ISA_TESTS AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
   set(_cmoe_rp_isas sse2 portable)
   include(CheckCXXSourceRuns)
   set(CMAKE_REQUIRED_FLAGS "-mavx2 -mfma")
@@ -114,6 +115,14 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
   if(CMOE_MACHINE_RUNS_AVX2)
     list(APPEND _cmoe_rp_isas avx2)
   endif()
+  set(CMAKE_REQUIRED_FLAGS "-mavx512f -mavx512dq")
+  check_cxx_source_runs("#include <immintrin.h>
+    int main() { __m512 a = _mm512_insertf32x8(_mm512_set1_ps(1.0f), _mm256_set1_ps(2.0f), 1);
+                 return _mm512_reduce_add_ps(a) == 24.0f ? 0 : 1; }" CMOE_MACHINE_RUNS_AVX512)
+  unset(CMAKE_REQUIRED_FLAGS)
+  if(CMOE_MACHINE_RUNS_AVX512)
+    list(APPEND _cmoe_rp_isas avx512)
+  endif()
   foreach(isa IN LISTS _cmoe_rp_isas)
     add_executable(cmoe_tests_rp_${isa} main.cpp nn/reduced_precision.cpp)
     target_link_libraries(cmoe_tests_rp_${isa} PRIVATE cmoe::cmoe cmoe_dev_options doctest::doctest)
@@ -122,6 +131,9 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
   endforeach()
   if(CMOE_MACHINE_RUNS_AVX2)
     target_compile_options(cmoe_tests_rp_avx2 PRIVATE -mavx2 -mfma -mno-avx512f)
+  endif()
+  if(CMOE_MACHINE_RUNS_AVX512)
+    target_compile_options(cmoe_tests_rp_avx512 PRIVATE -mavx512f -mavx512dq -mavx2 -mfma)
   endif()
   target_compile_options(cmoe_tests_rp_sse2 PRIVATE -mno-avx512f -mno-avx2 -mno-fma -mno-avx)
   target_compile_definitions(cmoe_tests_rp_portable PRIVATE CMOE_REDUCED_PRECISION_PORTABLE)
@@ -219,6 +231,9 @@ add_test(NAME no_malloc COMMAND cmoe_tests_no_malloc)
 if(CMOE_HEADER_CHECK)
 file(GLOB_RECURSE CMOE_PUBLIC_HEADERS RELATIVE ${PROJECT_SOURCE_DIR}/include
      CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/include/cmoe/*.hpp)
+# the areas' umbrella headers only include headers checked on their own, and cmoe/cmoe.hpp
+# includes them all: it stands for them (a clash between two areas still shows)
+list(FILTER CMOE_PUBLIC_HEADERS EXCLUDE REGEX "^cmoe/(analysis|contrastive|core|deploy|estimators|io|moe|nn|policy|reward|rl|robot|sim|terrain)\\.hpp$")
 # (the MuJoCo adapter needs MuJoCo's headers: checked only where MuJoCo is found)
 if(NOT CMOE_HAS_MUJOCO)
   list(FILTER CMOE_PUBLIC_HEADERS EXCLUDE REGEX "cmoe/sim/mujoco_adapter\\.hpp$")

@@ -18,7 +18,7 @@
 #include "cmoe/analysis.hpp"
 #include "cmoe/io.hpp"
 #include "cmoe/sim.hpp"
-#include "tool_args.hpp"
+#include "tool_bench_args.hpp"
 
 #include <nlohmann/json.hpp>
 

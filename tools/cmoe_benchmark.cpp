@@ -15,7 +15,7 @@
 
 #include "cmoe/io.hpp"
 #include "cmoe/sim.hpp"
-#include "tool_args.hpp"
+#include "tool_bench_args.hpp"
 #if defined(CMOE_TOOLS_HAVE_MUJOCO)
 #include "cmoe/sim/mujoco_adapter.hpp"
 #endif

@@ -18,8 +18,11 @@
 // the model, the optimisers, the learning rate, the random streams and the curriculum levels;
 // the episodes in flight when the checkpoint was written start again.
 
-#include "cmoe/cmoe.hpp"
 #include "cmoe/io/checkpoint_formats.hpp"
+#include "cmoe/io/model_file.hpp"
+#include "cmoe/io/policy_formats.hpp"
+#include "cmoe/rl/runner.hpp"
+#include "cmoe/sim/vec_env.hpp"
 #include "tool_args.hpp"
 
 #if defined(CMOE_TOOLS_HAVE_OPENMP)

@@ -7,6 +7,9 @@
 #      adapter's tests, run in 1 only;
 #      the check that every public header compiles on its own runs in 2 only, where clang
 #      parses the headers in about half g++'s time)
+# Both build for the baseline instruction set (CMOE_NATIVE=OFF: Eigen's AVX-512 code takes a
+# quarter longer to compile) and run the reduced-precision kernels for every instruction set
+# the machine runs as their own executables.
 #
 #   bash tools/run_tests.sh           both builds
 #   bash tools/run_tests.sh --quick   the g++ build only
@@ -20,10 +23,11 @@ bash tools/setup_deps.sh test
 jobs=$(nproc 2>/dev/null || echo 2)
 
 # -O1 rather than Release's -O3: the same code paths (Eigen's SIMD kernels do not depend on the
-# optimisation level) in less than half the compile time (-O2 takes 1.7x -O1's)
+# optimisation level) in less than half the compile time (-O2 takes 1.7x -O1's); -O0 would run
+# the numerical tests 10x slower
 echo "== g++ optimised build =="
 cmake -S . -B build/test-release -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1 -DNDEBUG" \
-  -DCMAKE_CXX_COMPILER=g++ -DCMOE_WERROR=ON -DCMOE_HEADER_CHECK=OFF >/dev/null
+  -DCMAKE_CXX_COMPILER=g++ -DCMOE_WERROR=ON -DCMOE_HEADER_CHECK=OFF -DCMOE_NATIVE=OFF >/dev/null
 cmake --build build/test-release -j"$jobs"
 (cd build/test-release && ctest -j"$jobs" --output-on-failure)
 
@@ -32,7 +36,7 @@ if [ "$quick" -eq 0 ]; then
   cmake -S . -B build/asan -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-gline-tables-only -O1" \
     -DCMAKE_CXX_COMPILER=clang++ -DCMOE_SANITIZE=address,undefined -DCMOE_WERROR=ON \
     -DCMOE_BUILD_BENCH=OFF -DCMOE_BUILD_EXAMPLES=OFF -DCMOE_BUILD_TOOLS=OFF \
-    -DCMOE_HEADER_CHECK=ON -DCMOE_EXTERNAL_TESTS=OFF -DCMOE_WITH_MUJOCO=OFF >/dev/null
+    -DCMOE_HEADER_CHECK=ON -DCMOE_EXTERNAL_TESTS=OFF -DCMOE_WITH_MUJOCO=OFF -DCMOE_NATIVE=OFF >/dev/null
   cmake --build build/asan -j"$jobs"
   (cd build/asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
     ctest -j"$jobs" --output-on-failure)

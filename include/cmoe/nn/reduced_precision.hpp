@@ -25,7 +25,7 @@
 
 // (CMOE_REDUCED_PRECISION_PORTABLE: the plain loops whatever the build targets, for tests)
 #if defined(CMOE_REDUCED_PRECISION_PORTABLE)
-#elif defined(__AVX512F__)
+#elif defined(__AVX512F__) && defined(__AVX512DQ__)
 #include <immintrin.h>
 #define CMOE_RP_AVX512 1
 #elif defined(__AVX2__) && defined(__FMA__)

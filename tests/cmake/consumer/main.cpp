@@ -1,5 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
-#include <cmoe/cmoe.hpp>
+// (the parts it uses; the header check compiles cmoe/cmoe.hpp itself)
+#include <cmoe/io/nn_formats.hpp>
+#include <cmoe/nn.hpp>
+#include <cmoe/version.hpp>
 
 #include <cstdio>
 
