@@ -162,6 +162,14 @@ if(TARGET cmoe_benchmark)
   endif()
 endif()
 
+# ---- the reward probe: every controller's reward per step and by term ----
+if(TARGET cmoe_reward_probe)
+  add_test(NAME tool_cmoe_reward_probe COMMAND cmoe_reward_probe --episodes 2 --steps 20 --terrain slope --difficulty 0.3)
+  set_tests_properties(tool_cmoe_reward_probe PROPERTIES PASS_REGULAR_EXPRESSION "aware_pd .*tracking_lin_vel")
+  add_test(NAME tool_cmoe_reward_probe_bad_terrain COMMAND cmoe_reward_probe --terrain lava)
+  set_tests_properties(tool_cmoe_reward_probe_bad_terrain PROPERTIES WILL_FAIL TRUE)
+endif()
+
 # ---- the analysis tool: an untrained mixture's gates recorded, the metrics, the plots ----
 if(TARGET cmoe_analyze)
   add_test(NAME tool_cmoe_analyze
@@ -206,11 +214,27 @@ if(TARGET cmoe_train)
   set_tests_properties(tool_cmoe_train_resume_wrong_envs PROPERTIES FIXTURES_REQUIRED train_a WILL_FAIL TRUE)
   add_test(NAME tool_cmoe_train_bad_variant COMMAND cmoe_train --variant huge_moe --out ${_train}/d)
   set_tests_properties(tool_cmoe_train_bad_variant PROPERTIES WILL_FAIL TRUE)
+  add_test(NAME tool_cmoe_train_bad_widths COMMAND cmoe_train --critic-hidden 64,0 --out ${_train}/d)
+  add_test(NAME tool_cmoe_train_bad_switch COMMAND cmoe_train --only-positive-rewards maybe --out ${_train}/d)
+  add_test(NAME tool_cmoe_train_bad_std COMMAND cmoe_train --init-std 0 --out ${_train}/d)
+  set_tests_properties(tool_cmoe_train_bad_widths tool_cmoe_train_bad_switch tool_cmoe_train_bad_std PROPERTIES WILL_FAIL TRUE)
+  add_test(NAME tool_cmoe_train_official
+           COMMAND cmoe_train --size official --variant vanilla_moe --iterations 1 --envs 4 --steps 2 --out ${_train}/e)
+  set_tests_properties(tool_cmoe_train_official PROPERTIES PASS_REGULAR_EXPRESSION "vanilla_moe \\(official")
   if(TARGET cmoe_analyze)
     add_test(NAME tool_cmoe_analyze_trained
              COMMAND cmoe_analyze ${_train}/a/model.cmoe --robots 2 --seconds 0.5 --terrains gap --no-course --no-ablation
                      --out ${_train}/a/analysis)
     set_tests_properties(tool_cmoe_analyze_trained PROPERTIES FIXTURES_REQUIRED train_a PASS_REGULAR_EXPRESSION "silhouette")
+  endif()
+  # the whole comparison end to end at a toy budget: train, benchmark, analyse, summarise
+  find_program(CMOE_BASH bash)
+  if(TARGET cmoe_analyze AND CMOE_BASH AND CMOE_PLOT_PYTHON AND CMOE_EXTERNAL_TESTS)
+    add_test(NAME tool_reproduce
+             COMMAND ${CMOE_BASH} ${PROJECT_SOURCE_DIR}/tools/reproduce.sh --build ${PROJECT_BINARY_DIR}
+                     --out ${_train}/reproduce --iterations 2 --envs 8 --seeds "1 2" --variants "base cmoe"
+                     --robots 2 --seconds 1 --threads 1 -- --steps 4)
+    set_tests_properties(tool_reproduce PROPERTIES PASS_REGULAR_EXPRESSION "\\| slope \\| .* \\| .* \\|.*summary.md")
   endif()
 endif()
 

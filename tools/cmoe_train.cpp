@@ -6,6 +6,12 @@
 //   cmoe_train [--variant cmoe|vanilla_moe|base] [--size official|small] [--envs N]
 //              [--iterations K] [--steps T] [--threads T] [--seed S] [--out DIR]
 //              [--checkpoint-every K] [--resume CHECKPOINT] [--quiet]
+//              [--init-std X] [--epochs N] [--lr X] [--lr-schedule adaptive|fixed]
+//              [--policy-latent sample|mean] [--actor-hidden A,B,..] [--critic-hidden A,B,..]
+//              [--only-positive-rewards on|off]
+//
+// --size small (the default) is the configuration for a 2-core machine (see small_config);
+// --size official is the authors' sizes and settings. The flags after --quiet override either.
 //
 // Writes DIR/log.csv (one row per iteration: the reward, the terrain level and the update's
 // losses, for tools/plot_analysis.py --training), DIR/checkpoint.cmoe every K iterations and at
@@ -30,10 +36,14 @@
 #endif
 #include <unistd.h>  // isatty
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <limits>
 #include <cstdio>
 #include <fstream>
 #include <string>
+#include <vector>
 
 namespace {
 
@@ -41,19 +51,47 @@ int usage() {
   std::fprintf(stderr,
                "usage: cmoe_train [--variant cmoe|vanilla_moe|base] [--size official|small] [--envs N]\n"
                "         [--iterations K] [--steps T] [--threads T] [--seed S] [--out DIR]\n"
-               "         [--checkpoint-every K] [--resume CHECKPOINT] [--quiet]\n");
+               "         [--checkpoint-every K] [--resume CHECKPOINT] [--quiet]\n"
+               "         [--init-std X] [--epochs N] [--lr X] [--lr-schedule adaptive|fixed]\n"
+               "         [--policy-latent sample|mean] [--actor-hidden A,B,..] [--critic-hidden A,B,..]\n"
+               "         [--only-positive-rewards on|off]\n");
   return 2;
 }
 
-// the configuration this machine trains within the hour: the authors' structure at a quarter
-// of the widths (the estimators and the gate as the authors'); Base widened to about the
-// mixture's parameters
+// The configuration for a 2-core machine: the authors' structure with a quarter of their
+// expert widths (the estimators, gate and contrastive head as theirs), Base widened to about
+// the mixture's actor parameters. With it (main's defaults for --size small): init_std 0.5,
+// 3 epochs, z_H's mean in the policy and only-positive rewards (legged_gym's default, which the
+// authors turn off). Why: with std 1 and the authors' unclipped rewards the exploration noise
+// makes every step's reward negative, and PPO learns to end episodes early; the KL of a sampled
+// z_H keeps the adaptive learning rate at its floor; and the update is 90 % of an iteration,
+// so 3 epochs and narrower critics buy twice the iterations.
 cmoe::ActorCriticConfig small_config(cmoe::PolicyVariant v) {
   cmoe::ActorCriticConfig c = cmoe::official_config(v);
   c.actor_hidden = {128, 64, 32};
-  c.critic_hidden = {256, 128, 64};
-  if (v == cmoe::PolicyVariant::Base) c.actor_hidden = {256, 192, 96};
+  c.critic_hidden = {128, 64, 32};
+  if (v == cmoe::PolicyVariant::Base) {
+    c.actor_hidden = {256, 192, 96};
+    c.critic_hidden = {256, 128, 64};
+  }
   return c;
+}
+
+// "512,256,128" -> the widths; false for anything else
+bool parse_widths(const char* text, std::vector<cmoe::Index>& out) {
+  out.clear();
+  std::string s = text, item;
+  std::size_t start = 0;
+  while (start <= s.size()) {
+    const std::size_t comma = std::min(s.find(',', start), s.size());
+    double v = 0;
+    item = s.substr(start, comma - start);
+    if (!cmoe_tools::parse_number(item.c_str(), v) || !(v >= 1 && v <= 65536) || v != static_cast<double>(static_cast<long>(v)))
+      return false;
+    out.push_back(static_cast<cmoe::Index>(v));
+    start = comma + 1;
+  }
+  return !out.empty() && out.size() <= 16;
 }
 
 std::string duration(double s) {
@@ -69,7 +107,11 @@ std::string duration(double s) {
 
 int main(int argc, char** argv) {
   std::string variant_name = "cmoe", size = "small", out = "train", resume;
+  std::string schedule = "adaptive", latent, positive;
   double envs = 256, iterations = 500, steps = 24, threads = 2, seed = 1, every = 25;
+  const double unset = std::numeric_limits<double>::quiet_NaN();
+  double init_std = unset, epochs = unset, lr = unset;
+  std::vector<cmoe::Index> actor_hidden, critic_hidden;
   bool quiet = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -83,6 +125,14 @@ int main(int argc, char** argv) {
     else if (a == "--out" && i + 1 < argc) out = argv[++i];
     else if (a == "--resume" && i + 1 < argc) resume = argv[++i];
     else if (a == "--quiet") quiet = true;
+    else if (a == "--only-positive-rewards" && i + 1 < argc) positive = argv[++i];
+    else if (a == "--lr-schedule" && i + 1 < argc) schedule = argv[++i];
+    else if (a == "--policy-latent" && i + 1 < argc) latent = argv[++i];
+    else if (a == "--actor-hidden" && i + 1 < argc && parse_widths(argv[i + 1], actor_hidden)) ++i;
+    else if (a == "--critic-hidden" && i + 1 < argc && parse_widths(argv[i + 1], critic_hidden)) ++i;
+    else if (a == "--init-std" && number(init_std)) {}
+    else if (a == "--epochs" && number(epochs)) {}
+    else if (a == "--lr" && number(lr)) {}
     else if (a == "--envs" && number(envs)) {}
     else if (a == "--iterations" && number(iterations)) {}
     else if (a == "--steps" && number(steps)) {}
@@ -111,11 +161,36 @@ int main(int argc, char** argv) {
   }
   if (!cmoe_tools::make_out_dir(out)) return 1;
 
+  // what --size small changes besides the widths (each overridable): see small_config
+  const bool small = size == "small";
+  if (latent.empty()) latent = small ? "mean" : "sample";
+  if (positive.empty()) positive = small ? "on" : "off";
+  if (std::isnan(init_std)) init_std = small ? 0.5 : 1.0;
+  if (std::isnan(epochs)) epochs = small ? 3 : 5;
+  if (!(init_std > 0 && init_std < 100) || !(epochs >= 1 && epochs <= 1000 && epochs == static_cast<int>(epochs)) ||
+      !(std::isnan(lr) || (lr > 0 && lr < 1))) {
+    std::fprintf(stderr, "--init-std: in (0, 100); --epochs: an integer in [1, 1000]; --lr: in (0, 1)\n");
+    return 2;
+  }
+  if ((schedule != "adaptive" && schedule != "fixed") || (latent != "sample" && latent != "mean") ||
+      (positive != "on" && positive != "off")) {
+    std::fprintf(stderr, "--lr-schedule: adaptive or fixed; --policy-latent: sample or mean; --only-positive-rewards: on or off\n");
+    return 2;
+  }
+  const bool only_positive = positive == "on";
   // the model: fresh, or the checkpoint's
   cmoe::Rng rng(static_cast<std::uint64_t>(seed));
   cmoe::ActorCritic<float> model;
   if (resume.empty()) {
-    model = cmoe::make_actor_critic<float>(size == "small" ? small_config(variant) : cmoe::official_config(variant), rng);
+    cmoe::ActorCriticConfig mc = small ? small_config(variant) : cmoe::official_config(variant);
+    mc.init_std = init_std;
+    if (!actor_hidden.empty()) mc.actor_hidden = actor_hidden;
+    if (!critic_hidden.empty()) mc.critic_hidden = critic_hidden;
+    if (cmoe::Status s = cmoe::validate(mc); !s) {
+      std::fprintf(stderr, "%s\n", s.message().c_str());
+      return 2;
+    }
+    model = cmoe::make_actor_critic<float>(mc, rng);
   } else {
     auto m = cmoe::io::load_model<cmoe::ActorCritic<float>>(resume);
     if (!m) {
@@ -129,6 +204,7 @@ int main(int argc, char** argv) {
   ec.n_envs = static_cast<cmoe::Index>(envs);
   ec.threads = static_cast<cmoe::Index>(threads);
   ec.seed = static_cast<std::uint64_t>(seed);
+  ec.task.rewards.only_positive = only_positive;
   auto env = cmoe::make_harness_vec_env<float>(ec);
   if (!env) {
     std::fprintf(stderr, "%s\n", env.error().message().c_str());
@@ -136,6 +212,10 @@ int main(int argc, char** argv) {
   }
   cmoe::PpoConfig pc = cmoe::official_ppo_config();
   pc.n_steps = static_cast<cmoe::Index>(steps);
+  pc.n_epochs = static_cast<cmoe::Index>(epochs);
+  if (!std::isnan(lr)) pc.learning_rate = lr;
+  if (schedule == "fixed") pc.schedule = cmoe::LrSchedule::Fixed;
+  pc.sample_policy_latent = latent == "sample";
   auto runner = cmoe::make_on_policy_runner(model, *env.value(), pc);
   if (!runner) {
     std::fprintf(stderr, "%s\n", runner.error().message().c_str());
@@ -143,7 +223,11 @@ int main(int argc, char** argv) {
   }
   cmoe::io::TrainingState state;
   state.run = {{"variant", variant_name}, {"size", size},   {"envs", ec.n_envs},
-               {"steps", pc.n_steps},     {"seed", ec.seed}, {"threads", ec.threads}};
+               {"steps", pc.n_steps},     {"seed", ec.seed}, {"threads", ec.threads},
+               {"init_std", model.config.init_std}, {"actor_hidden", model.config.actor_hidden},
+               {"critic_hidden", model.config.critic_hidden}, {"epochs", pc.n_epochs},
+               {"learning_rate", pc.learning_rate}, {"lr_schedule", schedule}, {"policy_latent", latent},
+               {"only_positive_rewards", only_positive}};
   if (!resume.empty()) {
     if (cmoe::Status s = cmoe::io::restore_checkpoint(resume, runner.value().ppo(), state); !s) {
       std::fprintf(stderr, "%s\n", s.message().c_str());
@@ -167,7 +251,7 @@ int main(int argc, char** argv) {
   }
   if (first == 0)
     log << "iteration,mean_reward,mean_episode_return,mean_episode_length,terrain_level,surrogate_loss,value_loss,"
-           "contrastive_loss,estimator_loss,kl,learning_rate,collection_s,update_s\n";
+           "contrastive_loss,estimator_loss,kl,learning_rate,action_std,collection_s,update_s\n";
   std::fprintf(stderr, "cmoe_train: %s (%s, %ld parameters), %ld environments x %ld steps, %ld threads, seed %ld, iterations %ld..%ld\n",
                variant_name.c_str(), size.c_str(), static_cast<long>(cmoe::parameter_count(model)), static_cast<long>(ec.n_envs),
                static_cast<long>(pc.n_steps), static_cast<long>(ec.threads), static_cast<long>(ec.seed), static_cast<long>(first),
@@ -192,10 +276,11 @@ int main(int argc, char** argv) {
     const double level = env.value()->mean_level();
     reward_avg = i == first ? it.mean_reward : 0.9 * reward_avg + 0.1 * it.mean_reward;
     char row[512];
-    std::snprintf(row, sizeof row, "%ld,%.6g,%.6g,%.6g,%.4f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.3f,%.3f\n", static_cast<long>(i + 1),
+    std::snprintf(row, sizeof row, "%ld,%.6g,%.6g,%.6g,%.4f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.4g,%.3f,%.3f\n", static_cast<long>(i + 1),
                   it.mean_reward, it.mean_episode_return, it.mean_episode_length, level, it.update.surrogate_loss,
                   it.update.value_loss, it.update.contrastive_loss, it.update.state_estimator_loss + it.update.terrain_estimator_loss,
-                  it.update.kl_mean, it.update.learning_rate, it.collection_seconds, it.update_seconds);
+                  it.update.kl_mean, it.update.learning_rate, static_cast<double>(model.std.mean()), it.collection_seconds,
+                  it.update_seconds);
     log << row << std::flush;
     const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const double per = elapsed / static_cast<double>(i + 1 - first);

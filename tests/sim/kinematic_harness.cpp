@@ -452,3 +452,53 @@ TEST_CASE("standing at the default pose for 10 s: the feet stay on the ground, t
     CHECK(h.illegal_contacts() == 0);
   }
 }
+
+TEST_CASE("random joint targets: the pelvis moves continuously, a fall ends lying still") {
+  // Policies explore with noisy targets; each leg then implies its own pelvis pose and the two
+  // disagree by decimetres. Passing the pelvis from one leg's answer to the other's at once made
+  // it jump (60-120 m/s between two 5 ms steps); the weight now shifts over shift_time.
+  auto worst_speed = [](double shift_time) {
+    HarnessConfig hc;
+    hc.shift_time = shift_time;
+    Rng rng(5);
+    double v = 0;
+    for (int episode = 0; episode < 20; ++episode) {
+      KinematicHarness h(hc);
+      ResetSpec rs;
+      rs.x = 1.0;
+      rs.y = 1.5;
+      h.reset(rs);
+      const Vector<double> q0 = default_pose(hc.robot);
+      Vector<double> q = q0;
+      for (int s = 0; s < 1000 && h.tip_angle() < 1.0; ++s) {
+        if (s % 4 == 0)
+          for (Index i = 0; i < 12; ++i) q(i) = q0(i) + rng.uniform(-0.3, 0.3);
+        h.set_joint_command(hold(h, q));
+        h.step();
+        v = std::max(v, h.base_twist().linear.norm());
+      }
+    }
+    return v;
+  };
+  const double shifted = worst_speed(0.05), at_once = worst_speed(0.0);
+  CHECK(shifted < 20.0);
+  CHECK(at_once > 2.0 * shifted);  // the mechanism: without the shift the pelvis jumps
+
+  // pushed over: past recover_limit the tilt only grows until the body lies on the ground,
+  // then it lies still (the tilt once chattered at its cap)
+  KinematicHarness h;
+  const Vector<double> q0 = default_pose(h.config().robot);
+  double tilt = 0, max_drop = 0, last_speed = 1e9;
+  for (int s = 0; s < 600; ++s) {
+    if (s == 40) h.apply_base_force(Eigen::Vector3d(h.mass() * 2.0 / h.physics_dt(), 0, 0));
+    h.set_joint_command(hold(h, q0));
+    h.step();
+    const double a = h.tip_angle();
+    if (tilt > h.config().recover_limit) max_drop = std::max(max_drop, tilt - a);
+    tilt = a;
+    last_speed = h.base_twist().linear.norm();
+  }
+  CHECK(tilt > 1.0);  // fell
+  CHECK(max_drop < 1e-9);
+  CHECK(last_speed < 1e-6);
+}

@@ -254,5 +254,81 @@ class PlotAnalysis(unittest.TestCase):
             self.assertIn("terrain_level", err)
 
 
+class SummarizeRuns(unittest.TestCase):
+    """tools/summarize_runs.py on synthetic runs: pooled rates, Wilson intervals against SciPy's,
+    the seeds' spread, the specialisation means, and its refusals."""
+
+    @staticmethod
+    def write_run(root, variant, seed, flat, gap, spec=None):
+        d = os.path.join(root, variant, "seed%d" % seed)
+        os.makedirs(d)
+        terrains = []
+        for name, (succ, n, dist) in (("flat", flat), ("gap", gap)):
+            terrains.append({"terrain": name, "successes": succ, "robots": n, "success_rate": succ / n,
+                             "mean_distance": dist})
+        a = {"benchmark": {"terrains": terrains}}
+        if spec:
+            a["terrains"] = spec
+        with open(os.path.join(d, "analysis.json"), "w") as f:
+            json.dump(a, f)
+        with open(os.path.join(d, "log.csv"), "w") as f:
+            f.write("iteration,mean_reward,terrain_level\n")
+            for i in range(30):
+                f.write("%d,%g,%g\n" % (i + 1, 0.001 * i * seed, 0.1 * i))
+
+    def test_table_and_intervals(self):
+        import summarize_runs
+        with tempfile.TemporaryDirectory() as d:
+            self.write_run(d, "cmoe", 1, (8, 10, 4.0), (0, 10, 0.5), {"silhouette": 0.5, "nmi": 0.6, "mean_js": 0.2, "mean_entropy": 0.4})
+            self.write_run(d, "cmoe", 2, (10, 10, 6.0), (1, 10, 1.5), {"silhouette": 0.3, "nmi": 0.4, "mean_js": 0.1, "mean_entropy": 0.6})
+            self.write_run(d, "base", 1, (5, 10, 3.0), (0, 10, 0.2))
+            with contextlib.redirect_stdout(io.StringIO()) as out:
+                rc = summarize_runs.main([d, "--no-plots"])
+            self.assertEqual(rc, 0)
+            with open(os.path.join(d, "summary.json")) as f:
+                s = json.load(f)
+            c = s["terrains"]["flat"]["cmoe"]
+            self.assertEqual(c["robots"], 20)
+            self.assertAlmostEqual(c["success_rate"], 0.9)
+            self.assertEqual(c["seed_rates"], [0.8, 1.0])
+            self.assertAlmostEqual(c["distance_mean"], 5.0)
+            self.assertAlmostEqual(c["distance_sd_seeds"], math.sqrt(2.0))
+            # Wilson by hand for 18 of 20: centre (p + z^2/2n) / (1 + z^2/n), half-width
+            z = 1.959963984540054
+            centre = (0.9 + z * z / 40) / (1 + z * z / 20)
+            half = z * math.sqrt(0.9 * 0.1 / 20 + z * z / 1600) / (1 + z * z / 20)
+            self.assertAlmostEqual(c["ci95"][0], centre - half, places=12)
+            self.assertAlmostEqual(c["ci95"][1], centre + half, places=12)
+            try:
+                from scipy.stats import binomtest
+                ci = binomtest(18, 20).proportion_ci(method="wilson")
+                self.assertAlmostEqual(c["ci95"][0], ci.low, places=9)
+                self.assertAlmostEqual(c["ci95"][1], ci.high, places=9)
+                g = binomtest(0, 10).proportion_ci(method="wilson")
+                self.assertAlmostEqual(s["terrains"]["gap"]["base"]["ci95"][1], g.high, places=9)
+            except ImportError:
+                pass
+            sp = s["specialisation"]["cmoe"]
+            self.assertAlmostEqual(sp["silhouette"]["mean"], 0.4)
+            self.assertAlmostEqual(sp["nmi"]["sd"], math.sqrt(0.02))
+            self.assertNotIn("base", s["specialisation"])
+            md = out.getvalue()
+            self.assertIn("| flat | 50 % [24, 76] (50) | 90 % [70, 97] (80 / 100) |", md)
+            self.assertIn("| CMoE | 0.400 ± 0.141 |", md)
+
+    def test_bad_inputs_are_named(self):
+        import summarize_runs
+        with tempfile.TemporaryDirectory() as d:
+            with contextlib.redirect_stderr(io.StringIO()) as err:
+                self.assertEqual(summarize_runs.main([d]), 1)
+            self.assertIn("no VARIANT/SEED/analysis.json", err.getvalue())
+            os.makedirs(os.path.join(d, "cmoe", "seed1"))
+            with open(os.path.join(d, "cmoe", "seed1", "analysis.json"), "w") as f:
+                f.write("{\"terrains\": {}}")
+            with contextlib.redirect_stderr(io.StringIO()) as err:
+                self.assertEqual(summarize_runs.main([d]), 1)
+            self.assertIn("no benchmark report", err.getvalue())
+
+
 if __name__ == "__main__":
     unittest.main(verbosity=1)

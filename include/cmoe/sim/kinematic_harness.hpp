@@ -16,8 +16,10 @@
 ///      pinned foot's pose composed with the inverse of its leg's forward kinematics; in double
 ///      support, the two feet's answers blended by their load shares (the lever rule), which is
 ///      how the closed chain is resolved (what the blend cannot reconcile slides the feet, and is
-///      reported as slip). A free foot follows from its leg's kinematics. Base velocities are
-///      finite differences of the pelvis pose.
+///      reported as slip). The blend's weight moves from one leg to the other over at least
+///      `shift_time`, and a foot lifts off only once the weight has left its leg, so the pelvis
+///      does not jump between legs that disagree. A free foot follows from its leg's
+///      kinematics. Base velocities are finite differences of the pelvis pose.
 ///   3. Support switch. A swinging foot touches down when its sole reaches the terrain moving
 ///      down (within `contact_epsilon`): it is pinned where it landed and becomes the stance
 ///      foot; it turns flat onto the surface (or the plane of a slope) within `settle_time`.
@@ -36,7 +38,7 @@
 ///      e the ZMP's distance outside); the tilt |d| / z_c about z x d composes into the base
 ///      orientation, so roll, pitch and projected gravity see a real fall. When the capture
 ///      point is inside the support the ankle strategy pulls the tilt back within
-///      `recover_time`. External forces (pushes) act on the tipping displacement.
+///      `recover_time`, as long as the tilt is below `recover_limit`. External forces (pushes) act on the tipping displacement.
 ///   6. Contacts. Thigh and shank sample spheres below the terrain are illegal contacts; knees
 ///      and hips close to it are penalised contacts. The foot forces are M (g + c'') shared by
 ///      the lever rule in double support.
@@ -99,6 +101,8 @@ struct HarnessConfig {
   double climb_tolerance = 0.02;  ///< sinking this far is a landing, more is a face (m)
   double trip_depth = 0.05;       ///< hitting a face deeper than this is a trip (m)
   double recover_time = 0.15;     ///< time constant of the ankle strategy (s)
+  /// The ankle strategy recovers tilts below this (rad); a body tilted further falls on.
+  double recover_limit = 0.5;
   /// The support polygon reaches this far beyond the supporting sole points, ahead/behind and
   /// sideways (m): what the hip strategy and the unmodelled upper body add to the sole. The
   /// lateral default keeps single support on one foot stable without a sideways sway; 0 and 0
@@ -106,6 +110,11 @@ struct HarnessConfig {
   double support_margin_x = 0.02, support_margin_y = 0.08;
   double settle_time = 0.05;      ///< a landed foot turns flat onto the surface in about this (s)
   double blend_time = 0.05;       ///< a landed foot takes its load share over this (s)
+  /// In double support the pelvis pose is the two legs' answers blended; the blend's weight
+  /// moves by at most physics_dt / shift_time per step, and a foot lifts off only once the
+  /// weight has left its leg, so the pelvis never jumps between legs that disagree (0: the
+  /// weight follows the load shares at once).
+  double shift_time = 0.05;
   double acceleration_filter = 0.2;  ///< low-pass weight per step of the CoM acceleration
   double max_acceleration = 6.0;     ///< the CoM acceleration the ZMP reads is capped at this (m/s^2)
   double thigh_radius = 0.05, shank_radius = 0.035, pelvis_radius = 0.08;
@@ -129,6 +138,7 @@ inline Status validate(const HarnessConfig& c) {
                              {"climb_tolerance", c.climb_tolerance},
                              {"trip_depth", c.trip_depth},
                              {"recover_time", c.recover_time},
+                             {"recover_limit", c.recover_limit},
                              {"settle_time", c.settle_time},
                              {"blend_time", c.blend_time},
                              {"acceleration_filter", c.acceleration_filter},
@@ -144,6 +154,8 @@ inline Status validate(const HarnessConfig& c) {
     return make_error(ErrorCode::OutOfRange, "payload", "> -mass", std::to_string(c.payload));
   if (!(c.support_margin_x >= 0 && c.support_margin_y >= 0 && c.support_margin_x < 1 && c.support_margin_y < 1))
     return make_error(ErrorCode::OutOfRange, "support_margin_x/y", "in [0, 1)", "outside");
+  if (!(c.shift_time >= 0 && c.shift_time < 10))
+    return make_error(ErrorCode::OutOfRange, "shift_time", "in [0, 10) (0: off)", std::to_string(c.shift_time));
   if (c.trip_depth < c.climb_tolerance)
     return make_error(ErrorCode::OutOfRange, "trip_depth", ">= climb_tolerance", std::to_string(c.trip_depth));
   if (!(c.acceleration_filter <= 1.0))
@@ -173,10 +185,12 @@ inline Status set_harness_parameter(HarnessConfig& c, const std::string& name, d
                                                     {"climb_tolerance", &c.climb_tolerance},
                                                     {"trip_depth", &c.trip_depth},
                                                     {"recover_time", &c.recover_time},
+                                                    {"recover_limit", &c.recover_limit},
                                                     {"support_margin_x", &c.support_margin_x},
                                                     {"support_margin_y", &c.support_margin_y},
                                                     {"settle_time", &c.settle_time},
                                                     {"blend_time", &c.blend_time},
+                                                    {"shift_time", &c.shift_time},
                                                     {"acceleration_filter", &c.acceleration_filter},
                                                     {"max_acceleration", &c.max_acceleration},
                                                     {"thigh_radius", &c.thigh_radius},
@@ -403,6 +417,7 @@ class KinematicHarness {
     base_p_ = Eigen::Vector3d(x, y, best_z);
     base_R_ = Ryaw;
     pin_[0].active = pin_[1].active = false;
+    blend_fresh_ = true;
     pin_foot(stance_, true);
     tip_pivot_ = pin_[static_cast<std::size_t>(stance_)].p;
     place_base();
@@ -434,7 +449,7 @@ class KinematicHarness {
     forward_kinematics();
     settle_feet(dt);
     update_tipping(dt);
-    place_base();
+    place_base(true);
     // base velocities by finite differences of the pose
     const Eigen::Vector3d v = (base_p_ - prev_base_p_) / dt;
     base_w_ = detail::rotation_log(prev_base_R_.transpose() * base_R_) / dt;
@@ -472,7 +487,10 @@ class KinematicHarness {
   bool double_support() const noexcept { return pin_[0].active && pin_[1].active; }
   const HarnessEvents& events() const noexcept { return events_; }
   /// The tipping tilt (rad).
-  double tip_angle() const noexcept { return tip_.norm() / std::max(0.3, com().z() - pin_[static_cast<std::size_t>(stance_)].sole_z); }
+  double tip_angle() const noexcept {
+    return tip_.norm() / std::max(0.3, (kin_p_ + kin_R_ * Eigen::Vector3d(0, 0, c_.com_height)).z() -
+                                             pin_[static_cast<std::size_t>(stance_)].sole_z);
+  }
   /// The tipping displacement of the CoM (world xy, m) and the zero-moment point's distance
   /// outside the support polygon in the last step (zero inside).
   Eigen::Vector2d tip_displacement() const noexcept { return tip_; }
@@ -702,7 +720,8 @@ class KinematicHarness {
     p = pin.p - R * L.foot;
   }
 
-  void place_base() {
+  // (`advance`: once per physics step, the blend's weight moves towards its target)
+  void place_base(bool advance = false) {
     Eigen::Vector3d pb;
     Eigen::Matrix3d Rb;
     pose_from_pin(stance_, pb, Rb);
@@ -722,7 +741,15 @@ class KinematicHarness {
       const double s0 = share[0] * std::min(1.0, pin_[0].age / c_.blend_time);
       const double s1 = share[1] * std::min(1.0, pin_[1].age / c_.blend_time);
       const double base1 = s0 + s1 > 1e-12 ? s1 / (s0 + s1) : 0.5;
-      const double w1 = std::clamp(base1 + (p1.z() - p0.z()) / c_.contact_epsilon, 0.0, 1.0);
+      const double target = std::clamp(base1 + (p1.z() - p0.z()) / c_.contact_epsilon, 0.0, 1.0);
+      if (blend_fresh_ || !(c_.shift_time > 0)) {
+        w1_ = target;
+      } else if (advance) {
+        const double rate = c_.physics_dt / c_.shift_time;
+        w1_ += std::clamp(target - w1_, -rate, rate);
+      }
+      blend_fresh_ = false;
+      const double w1 = w1_;
       pb = (1.0 - w1) * p0 + w1 * p1;
       const Eigen::Quaterniond qa(R0), qb(R1);
       Rb = qa.slerp(w1, qb).toRotationMatrix();
@@ -763,7 +790,11 @@ class KinematicHarness {
     std::array<Eigen::Vector2d, 8> pts{};
     const int n = support_points(pts);
     const Eigen::Vector3d c = com();
-    const double zc = std::max(0.3, c.z() - pin_[static_cast<std::size_t>(stance_)].sole_z);
+    // the pendulum's height: the CoM of the pose the joints give (the untipped body), the
+    // length place_base turns the tilt with, so that the tilt and its cap do not feed back
+    // into the height that scales them
+    const double zc = std::max(0.3, (kin_p_ + kin_R_ * Eigen::Vector3d(0, 0, c_.com_height)).z() -
+                                        pin_[static_cast<std::size_t>(stance_)].sole_z);
     const double w2 = c_.gravity / zc, w = std::sqrt(w2);
     const Eigen::Vector2d fext = ext_force_.head<2>() / mass_;
     // single support: the acceleration the stance leg's joints give the CoM. Double support
@@ -779,7 +810,7 @@ class KinematicHarness {
     zmp_ = zmp;
     zmp_excess_ = e;
     tip_v_ += dt * fext;
-    if (ec.squaredNorm() == 0.0 && e.squaredNorm() == 0.0) {
+    if (ec.squaredNorm() == 0.0 && e.squaredNorm() == 0.0 && tip_.norm() / zc < c_.recover_limit) {
       tip_v_ = -tip_ / c_.recover_time;  // the ankle strategy pulls back
       // recovering, the body turns about the foot it stands on now (a pivot left behind on an
       // earlier foot would move the stance foot as the last of the tilt decays)
@@ -790,7 +821,10 @@ class KinematicHarness {
     tip_ += dt * tip_v_;
     if (tip_.norm() < 1e-9) tip_pivot_ = pin_[static_cast<std::size_t>(stance_)].p;  // not tipping
     const double cap = 2.0 * zc;
-    if (tip_.norm() > cap) tip_ *= cap / tip_.norm();
+    if (tip_.norm() > cap) {  // lying on the ground: the fall is over
+      tip_ *= cap / tip_.norm();
+      tip_v_.setZero();
+    }
     if (!tip_.allFinite() || !tip_v_.allFinite()) {
       tip_.setZero();
       tip_v_.setZero();
@@ -838,7 +872,9 @@ class KinematicHarness {
         // a pinned foot lifts off when the legs put it clear above its pin (the stance passes
         // to the other)
         const std::size_t other = 1 - k;
-        if (pin_[other].active && pin.age >= c_.blend_time && foot_p_[k].z() - pin.p.z() > c_.lift_height) {
+        const double weight = k == 1 ? w1_ : 1.0 - w1_;  // the leg's part in the pelvis pose
+        if (pin_[other].active && pin.age >= c_.blend_time && foot_p_[k].z() - pin.p.z() > c_.lift_height &&
+            (!(c_.shift_time > 0) || weight <= kLiftWeight)) {
           pin.active = false;
           ++events_.lift_offs;
           if (static_cast<int>(k) == stance_) hand_over(static_cast<int>(other));
@@ -886,6 +922,8 @@ class KinematicHarness {
   void land(std::size_t k) {
     const Eigen::Vector3d p_before = base_p_;
     const Eigen::Matrix3d R_before = base_R_;
+    // double support begins with the pelvis on the leg that stood (the new foot carries nothing)
+    if (pin_[static_cast<std::size_t>(stance_)].active) w1_ = stance_ == 1 ? 1.0 : 0.0;
     pin_foot(static_cast<int>(k), false);
     ++events_.touchdowns;
     const Pin& pin = pin_[k];
@@ -975,6 +1013,9 @@ class KinematicHarness {
   std::array<Pin, 2> pin_{};
   int stance_ = 0;
   bool trip_ = false, fresh_ = true;
+  double w1_ = 0.5;           ///< leg 1's weight in the double-support blend of the pelvis pose
+  bool blend_fresh_ = true;   ///< the next blend starts at its target (after a reset)
+  static constexpr double kLiftWeight = 0.02;  ///< a foot lifts off once its leg's weight is below this
   int kin_stance_ = -1;
   Eigen::Vector2d tip_ = Eigen::Vector2d::Zero(), tip_v_ = Eigen::Vector2d::Zero();
   Eigen::Vector2d zmp_ = Eigen::Vector2d::Zero(), zmp_excess_ = Eigen::Vector2d::Zero();

@@ -1,0 +1,166 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// cmoe_reward_probe: what the training task's reward pays for, controller by controller, on
+// the kinematic harness with the training task's commands, noise and randomisation:
+//   zero         the default pose held (action 0)
+//   noise        Gaussian actions of --std (what an untrained policy's exploration does)
+//   aware        the terrain-aware scripted gait at the physics rate
+//   aware_pd     the same gait's commands as a policy could give them: at each policy step the
+//                action whose joint targets give, with the nominal PD gains and no feed-forward
+//                torque, the torque the gait asks for then (held for the policy step, through
+//                the task's action delay and gain factors like any action)
+// Per controller: the mean episode length, the reward per step, the worst single step and the
+// forward speed, then each reward term's mean per step.
+//
+//   cmoe_reward_probe [--episodes N] [--steps T] [--std S] [--seed S] [--terrain flat|...]
+//                     [--difficulty D]
+
+#include "cmoe/sim/kinematic_harness.hpp"
+#include "cmoe/sim/locomotion_task.hpp"
+#include "cmoe/sim/scripted_gait.hpp"
+#include "cmoe/terrain/generators.hpp"
+#include "tool_args.hpp"
+#include "tool_bench_args.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cstdio>
+#include <memory>
+#include <string>
+
+namespace {
+
+struct Probe {
+  double steps = 0, episodes = 0, reward = 0, worst = 1e300, vx = 0;
+  std::array<double, cmoe::kRewardTermCount> terms{};
+};
+
+int usage() {
+  std::fprintf(stderr,
+               "usage: cmoe_reward_probe [--episodes N] [--steps T] [--std S] [--seed S] [--terrain NAME] [--difficulty D]\n");
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace cmoe;
+  double episodes = 64, max_steps = 500, std_dev = 0.5, seed = 3, difficulty = 0.0;
+  std::string terrain_name = "flat";
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto number = [&](double& v) {
+      if (i + 1 >= argc || !cmoe_tools::parse_number(argv[i + 1], v)) return false;
+      ++i;
+      return true;
+    };
+    if (a == "--terrain" && i + 1 < argc) terrain_name = argv[++i];
+    else if (a == "--episodes" && number(episodes)) {}
+    else if (a == "--steps" && number(max_steps)) {}
+    else if (a == "--std" && number(std_dev)) {}
+    else if (a == "--seed" && number(seed)) {}
+    else if (a == "--difficulty" && number(difficulty)) {}
+    else if (a == "-h" || a == "--help") {
+      usage();
+      return 0;
+    } else {
+      return usage();
+    }
+  }
+  TerrainType terrain{};
+  if (!cmoe_tools::parse_terrain(terrain_name, terrain)) {
+    std::fprintf(stderr, "--terrain: unknown terrain '%s'\n", terrain_name.c_str());
+    return 2;
+  }
+  if (!(episodes >= 1 && episodes <= 1e6 && max_steps >= 1 && max_steps <= 1e6 && std_dev >= 0 && std_dev <= 10 &&
+        difficulty >= 0 && difficulty <= 1 && seed >= 0)) {
+    std::fprintf(stderr, "--episodes, --steps: >= 1; --std in [0, 10]; --difficulty in [0, 1]; --seed >= 0\n");
+    return 2;
+  }
+  Rng terrain_rng(static_cast<std::uint64_t>(seed));
+  auto field = std::make_shared<Heightfield>(make_runway(terrain, difficulty, terrain_rng).field);
+  const RobotDescription robot = g1_description();
+  std::printf("# the training task on a %s runway (difficulty %.2f), %g episodes of at most %g steps\n",
+              terrain_name.c_str(), difficulty, episodes, max_steps);
+  std::printf("%-10s %9s %12s %12s %9s\n", "controller", "length", "reward/step", "worst step", "speed");
+  const char* names[] = {"zero", "noise", "aware", "aware_pd"};
+  std::array<Probe, 4> probes{};
+  for (int mode = 0; mode < 4; ++mode) {
+    KinematicHarness sim;
+    if (Status s = sim.set_terrain(field); !s) {
+      std::fprintf(stderr, "%s\n", s.message().c_str());
+      return 1;
+    }
+    LocomotionTask<KinematicHarness> task(TaskConfig{}, robot);
+    if (Status s = task.bind(sim); !s) {
+      std::fprintf(stderr, "%s\n", s.message().c_str());
+      return 1;
+    }
+    Rng rng(static_cast<std::uint64_t>(seed) + 1);
+    Probe& p = probes[static_cast<std::size_t>(mode)];
+    Vector<double> a = Vector<double>::Zero(12), q(12), qd(12);
+    JointCommand held = JointCommand::zeros(12);
+    for (int e = 0; e < static_cast<int>(episodes); ++e) {
+      EpisodeSpec sp;
+      sp.x = 1.0;
+      sp.y = 1.5;
+      sp.terrain = terrain;
+      sp.difficulty = difficulty;
+      task.reset(sim, sp, rng);
+      ScriptedGait gait(terrain_aware_gait());
+      gait.reset(sim);
+      for (int t = 0; t < static_cast<int>(max_steps); ++t) {
+        a.setZero();
+        StepOutcome o;
+        if (mode == 1) {
+          for (Index i = 0; i < 12; ++i) a(i) = std_dev * rng.normal();
+          o = task.step(sim, a, rng);
+        } else if (mode == 0) {
+          o = task.step(sim, a, rng);
+        } else if (mode == 2) {
+          o = task.step_with_commands(sim, a, [&](const KinematicHarness& h, JointCommand& c) { gait.command(h, c); }, rng);
+        } else {
+          // the action whose targets give, with the nominal gains and no feed-forward torque,
+          // the torque the gait asks for at the start of the policy step (a copy of the gait
+          // answers, so that its clock is not advanced twice)
+          ScriptedGait look = gait;
+          JointCommand g = JointCommand::zeros(12);
+          look.command(sim, g);
+          sim.joint_positions(q);
+          sim.joint_velocities(qd);
+          for (Index i = 0; i < 12; ++i) {
+            const JointSpec& j = robot.joints[static_cast<std::size_t>(i)];
+            const double tau = g.kp(i) * (g.q(i) - q(i)) + g.kd(i) * (g.qd(i) - qd(i)) + g.tau_ff(i);
+            a(i) = (q(i) + (tau + j.kd * qd(i)) / j.kp - j.default_position) / robot.action_scale;
+          }
+          // the task runs the action (its delay and gain factors included); the gait's clock
+          // advances with the physics steps
+          o = task.step_with_commands(
+              sim, a,
+              [&](const KinematicHarness& h, JointCommand& c) {
+                held = c;
+                gait.command(h, held);
+              },
+              rng);
+        }
+        p.steps += 1;
+        p.reward += o.reward;
+        p.worst = std::min(p.worst, o.reward);
+        p.vx += sim.base_twist().linear.x();
+        for (int k = 0; k < kRewardTermCount; ++k) p.terms[static_cast<std::size_t>(k)] += task.last_reward().terms[static_cast<std::size_t>(k)];
+        if (o.terminated || o.truncated) break;
+      }
+      p.episodes += 1;
+    }
+    std::printf("%-10s %9.1f %12.5f %12.4f %7.3f m/s\n", names[mode], p.steps / p.episodes, p.reward / p.steps, p.worst,
+                p.vx / p.steps);
+  }
+  std::printf("\nper step, by term:\n%-24s", "term");
+  for (const char* n : names) std::printf(" %10s", n);
+  std::printf("\n");
+  for (int k = 0; k < kRewardTermCount; ++k) {
+    std::printf("%-24s", to_string(static_cast<RewardTerm>(k)));
+    for (const Probe& p : probes) std::printf(" %+10.5f", p.terms[static_cast<std::size_t>(k)] / p.steps);
+    std::printf("\n");
+  }
+  return 0;
+}
