@@ -217,9 +217,12 @@ if(TARGET cmoe_train)
   add_test(NAME tool_cmoe_train_bad_widths COMMAND cmoe_train --critic-hidden 64,0 --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_switch COMMAND cmoe_train --only-positive-rewards maybe --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_std COMMAND cmoe_train --init-std 0 --out ${_train}/d)
-  set_tests_properties(tool_cmoe_train_bad_widths tool_cmoe_train_bad_switch tool_cmoe_train_bad_std PROPERTIES WILL_FAIL TRUE)
+  add_test(NAME tool_cmoe_train_bad_reward COMMAND cmoe_train --reward action_rat=-0.01 --out ${_train}/d)
+  set_tests_properties(tool_cmoe_train_bad_widths tool_cmoe_train_bad_switch tool_cmoe_train_bad_std
+                       tool_cmoe_train_bad_reward PROPERTIES WILL_FAIL TRUE)
   add_test(NAME tool_cmoe_train_official
-           COMMAND cmoe_train --size official --variant vanilla_moe --iterations 1 --envs 4 --steps 2 --out ${_train}/e)
+           COMMAND cmoe_train --size official --variant vanilla_moe --iterations 1 --envs 4 --steps 2
+                   --reward action_rate=-0.01 --out ${_train}/e)
   set_tests_properties(tool_cmoe_train_official PROPERTIES PASS_REGULAR_EXPRESSION "vanilla_moe \\(official")
   if(TARGET cmoe_analyze)
     add_test(NAME tool_cmoe_analyze_trained

@@ -8,7 +8,7 @@
 //              [--checkpoint-every K] [--resume CHECKPOINT] [--quiet]
 //              [--init-std X] [--epochs N] [--lr X] [--lr-schedule adaptive|fixed]
 //              [--policy-latent sample|mean] [--actor-hidden A,B,..] [--critic-hidden A,B,..]
-//              [--only-positive-rewards on|off]
+//              [--only-positive-rewards on|off] [--reward TERM=WEIGHT]...
 //
 // --size small (the default) is the configuration for a 2-core machine (see small_config);
 // --size official is the authors' sizes and settings. The flags after --quiet override either.
@@ -31,6 +31,8 @@
 #include "cmoe/sim/vec_env.hpp"
 #include "tool_args.hpp"
 
+#include <nlohmann/json.hpp>
+
 #if defined(CMOE_TOOLS_HAVE_OPENMP)
 #include <omp.h>
 #endif
@@ -43,6 +45,7 @@
 #include <cstdio>
 #include <fstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace {
@@ -54,7 +57,7 @@ int usage() {
                "         [--checkpoint-every K] [--resume CHECKPOINT] [--quiet]\n"
                "         [--init-std X] [--epochs N] [--lr X] [--lr-schedule adaptive|fixed]\n"
                "         [--policy-latent sample|mean] [--actor-hidden A,B,..] [--critic-hidden A,B,..]\n"
-               "         [--only-positive-rewards on|off]\n");
+               "         [--only-positive-rewards on|off] [--reward TERM=WEIGHT]...\n");
   return 2;
 }
 
@@ -112,6 +115,7 @@ int main(int argc, char** argv) {
   const double unset = std::numeric_limits<double>::quiet_NaN();
   double init_std = unset, epochs = unset, lr = unset;
   std::vector<cmoe::Index> actor_hidden, critic_hidden;
+  std::vector<std::pair<cmoe::RewardTerm, double>> reward_weights;  // --reward, in order
   bool quiet = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -126,6 +130,21 @@ int main(int argc, char** argv) {
     else if (a == "--resume" && i + 1 < argc) resume = argv[++i];
     else if (a == "--quiet") quiet = true;
     else if (a == "--only-positive-rewards" && i + 1 < argc) positive = argv[++i];
+    else if (a == "--reward" && i + 1 < argc) {
+      // TERM=WEIGHT: the weight before the dt scaling, as in the paper's table
+      const std::string kv = argv[++i];
+      const std::size_t eq = kv.find('=');
+      cmoe::RewardTerm t{};
+      double w = 0;
+      if (eq == std::string::npos || !cmoe::reward_term_from_string(kv.substr(0, eq), t) ||
+          !cmoe_tools::parse_number(kv.substr(eq + 1).c_str(), w)) {
+        std::fprintf(stderr, "--reward %s: expected TERM=WEIGHT with TERM one of", kv.c_str());
+        for (int k = 0; k < cmoe::kRewardTermCount; ++k) std::fprintf(stderr, " %s", cmoe::to_string(static_cast<cmoe::RewardTerm>(k)));
+        std::fprintf(stderr, "\n");
+        return 2;
+      }
+      reward_weights.emplace_back(t, w);
+    }
     else if (a == "--lr-schedule" && i + 1 < argc) schedule = argv[++i];
     else if (a == "--policy-latent" && i + 1 < argc) latent = argv[++i];
     else if (a == "--actor-hidden" && i + 1 < argc && parse_widths(argv[i + 1], actor_hidden)) ++i;
@@ -205,6 +224,11 @@ int main(int argc, char** argv) {
   ec.threads = static_cast<cmoe::Index>(threads);
   ec.seed = static_cast<std::uint64_t>(seed);
   ec.task.rewards.only_positive = only_positive;
+  nlohmann::json weights = nlohmann::json::object();
+  for (const auto& [t, w] : reward_weights) {
+    ec.task.rewards.weight(t) = w;
+    weights[cmoe::to_string(t)] = w;
+  }
   auto env = cmoe::make_harness_vec_env<float>(ec);
   if (!env) {
     std::fprintf(stderr, "%s\n", env.error().message().c_str());
@@ -227,7 +251,7 @@ int main(int argc, char** argv) {
                {"init_std", model.config.init_std}, {"actor_hidden", model.config.actor_hidden},
                {"critic_hidden", model.config.critic_hidden}, {"epochs", pc.n_epochs},
                {"learning_rate", pc.learning_rate}, {"lr_schedule", schedule}, {"policy_latent", latent},
-               {"only_positive_rewards", only_positive}};
+               {"only_positive_rewards", only_positive}, {"reward_weights", weights}};
   if (!resume.empty()) {
     if (cmoe::Status s = cmoe::io::restore_checkpoint(resume, runner.value().ppo(), state); !s) {
       std::fprintf(stderr, "%s\n", s.message().c_str());
