@@ -923,7 +923,10 @@ class KinematicHarness {
     const Eigen::Vector3d p_before = base_p_;
     const Eigen::Matrix3d R_before = base_R_;
     // double support begins with the pelvis on the leg that stood (the new foot carries nothing)
-    if (pin_[static_cast<std::size_t>(stance_)].active) w1_ = stance_ == 1 ? 1.0 : 0.0;
+    if (pin_[static_cast<std::size_t>(stance_)].active) {
+      w1_ = stance_ == 1 ? 1.0 : 0.0;
+      blend_fresh_ = false;
+    }
     pin_foot(static_cast<int>(k), false);
     ++events_.touchdowns;
     const Pin& pin = pin_[k];
