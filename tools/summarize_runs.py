@@ -98,9 +98,10 @@ def summarize(runs):
             if n == 0:
                 continue
             lo, hi = wilson(succ, n)
+            d_mean, d_sd = mean_sd(dists)
             table.setdefault(name, {})[v] = {
                 "success_rate": succ / n, "ci95": [lo, hi], "robots": n, "seed_rates": rates,
-                "distance_mean": mean_sd(dists)[0], "distance_sd_seeds": mean_sd(dists)[1]}
+                "distance_mean": d_mean, "distance_sd_seeds": d_sd}
     spec = {}
     for v, rs in runs.items():
         if v == "base":  # one expert: no gate to specialise
@@ -127,28 +128,20 @@ def markdown(runs, terrains, table, spec):
     out = []
     seeds = ", ".join("%s: %d" % (LABELS[v], len(runs[v])) for v in vs)
     out.append("Seeds per variant: %s.\n" % seeds)
-    out.append("Success rate over all robots of all seeds [95 % Wilson interval] (the seeds' own rates):\n")
-    out.append("| terrain | " + " | ".join(LABELS[v] for v in vs) + " |")
-    out.append("|---" * (len(vs) + 1) + "|")
-    for name in terrains:
-        cells = []
-        for v in vs:
-            c = table.get(name, {}).get(v)
-            if c is None:
-                cells.append("–")
-                continue
-            cells.append("%.0f %% [%.0f, %.0f] (%s)" % (100 * c["success_rate"], 100 * c["ci95"][0], 100 * c["ci95"][1],
-                                                      " / ".join("%.0f" % (100 * r) for r in c["seed_rates"])))
-        out.append("| %s | %s |" % (name, " | ".join(cells)))
-    out.append("\nMean travel distance (m) ± the seeds' standard deviation:\n")
-    out.append("| terrain | " + " | ".join(LABELS[v] for v in vs) + " |")
-    out.append("|---" * (len(vs) + 1) + "|")
-    for name in terrains:
-        cells = []
-        for v in vs:
-            c = table.get(name, {}).get(v)
-            cells.append("–" if c is None else "%s ± %s" % (fmt(c["distance_mean"]), fmt(c["distance_sd_seeds"])))
-        out.append("| %s | %s |" % (name, " | ".join(cells)))
+
+    def terrain_table(title, cell):  # one row per terrain, one column per variant
+        out.append(title)
+        out.append("| terrain | " + " | ".join(LABELS[v] for v in vs) + " |")
+        out.append("|---" * (len(vs) + 1) + "|")
+        for name in terrains:
+            cs = [table.get(name, {}).get(v) for v in vs]
+            out.append("| %s | %s |" % (name, " | ".join("–" if c is None else cell(c) for c in cs)))
+
+    terrain_table("Success rate over all robots of all seeds [95 % Wilson interval] (the seeds' own rates):\n",
+                  lambda c: "%.0f %% [%.0f, %.0f] (%s)" % (100 * c["success_rate"], 100 * c["ci95"][0], 100 * c["ci95"][1],
+                                                         " / ".join("%.0f" % (100 * r) for r in c["seed_rates"])))
+    terrain_table("\nMean travel distance (m) ± the seeds' standard deviation:\n",
+                  lambda c: "%s ± %s" % (fmt(c["distance_mean"]), fmt(c["distance_sd_seeds"])))
     if spec:
         out.append("\nGate specialisation by terrain (mean ± sd over seeds):\n")
         out.append("| variant | silhouette | NMI | mean JS (bits) | mean entropy / ln N |")
