@@ -61,6 +61,7 @@ add_executable(cmoe_tests
   rl/ppo.cpp
   rl/rollout_storage.cpp
   rl/runner.cpp
+  sim/gait_expert.cpp
   sim/kinematic_harness.cpp
   sim/locomotion_task.cpp
   sim/mujoco_model.cpp
@@ -218,8 +219,19 @@ if(TARGET cmoe_train)
   add_test(NAME tool_cmoe_train_bad_switch COMMAND cmoe_train --only-positive-rewards maybe --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_std COMMAND cmoe_train --init-std 0 --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_reward COMMAND cmoe_train --reward action_rat=-0.01 --out ${_train}/d)
+  add_test(NAME tool_cmoe_train_share_without_imitation COMMAND cmoe_train --expert-share 0.5 --out ${_train}/d)
+  add_test(NAME tool_cmoe_train_bad_share COMMAND cmoe_train --imitation 1 --expert-share 2 --out ${_train}/d)
   set_tests_properties(tool_cmoe_train_bad_widths tool_cmoe_train_bad_switch tool_cmoe_train_bad_std
-                       tool_cmoe_train_bad_reward PROPERTIES WILL_FAIL TRUE)
+                       tool_cmoe_train_bad_reward tool_cmoe_train_share_without_imitation tool_cmoe_train_bad_share
+                       PROPERTIES WILL_FAIL TRUE)
+  # imitation of the scripted gait: the log's weight falls to 0 at --imitation-iterations
+  add_test(NAME tool_cmoe_train_imitation
+           COMMAND cmoe_train --iterations 2 --envs 8 --steps 4 --imitation 2 --imitation-iterations 2
+                   --expert-share 0.5 --init-std 0.05 --entropy-coef 0 --commands forward --out ${_train}/f)
+  add_test(NAME tool_cmoe_train_imitation_log COMMAND ${CMAKE_COMMAND} -E cat ${_train}/f/log.csv)
+  set_tests_properties(tool_cmoe_train_imitation PROPERTIES FIXTURES_SETUP train_f)
+  set_tests_properties(tool_cmoe_train_imitation_log PROPERTIES FIXTURES_REQUIRED train_f
+                       PASS_REGULAR_EXPRESSION "imitation_loss\n1,[^\n]*,2,[0-9.e+-]+\n2,[^\n]*,1,[0-9.e+-]+\n")
   add_test(NAME tool_cmoe_train_official
            COMMAND cmoe_train --size official --variant vanilla_moe --iterations 1 --envs 4 --steps 2
                    --reward action_rate=-0.01 --out ${_train}/e)

@@ -8,12 +8,17 @@
 //                action whose joint targets give, with the nominal PD gains and no feed-forward
 //                torque, the torque the gait asks for then (held for the policy step, through
 //                the task's action delay and gain factors like any action)
+//   expert       the gait's labels for imitation as actions (sim/gait_expert.hpp: the held
+//                target whose PD torque averages the gait's along a look-ahead of the step)
+//   expert_noise the labels plus Gaussian noise of --std (what imitation's expert-driven
+//                environments do with a policy of that std)
 // Per controller: the mean episode length, the reward per step, the worst single step and the
 // forward speed, then each reward term's mean per step.
 //
 //   cmoe_reward_probe [--episodes N] [--steps T] [--std S] [--seed S] [--terrain flat|...]
 //                     [--difficulty D]
 
+#include "cmoe/sim/gait_expert.hpp"
 #include "cmoe/sim/kinematic_harness.hpp"
 #include "cmoe/sim/locomotion_task.hpp"
 #include "cmoe/sim/scripted_gait.hpp"
@@ -82,9 +87,10 @@ int main(int argc, char** argv) {
   std::printf("# the training task on a %s runway (difficulty %.2f), %g episodes of at most %g steps\n",
               terrain_name.c_str(), difficulty, episodes, max_steps);
   std::printf("%-10s %9s %12s %12s %9s\n", "controller", "length", "reward/step", "worst step", "speed");
-  const char* names[] = {"zero", "noise", "aware", "aware_pd"};
-  std::array<Probe, 4> probes{};
-  for (int mode = 0; mode < 4; ++mode) {
+  const char* names[] = {"zero", "noise", "aware", "aware_pd", "expert", "expert_noise"};
+  std::array<Probe, 6> probes{};
+  std::array<Index, 6> replans{};
+  for (int mode = 0; mode < 6; ++mode) {
     KinematicHarness sim;
     if (Status s = sim.set_terrain(field); !s) {
       std::fprintf(stderr, "%s\n", s.message().c_str());
@@ -99,6 +105,7 @@ int main(int argc, char** argv) {
     Probe& p = probes[static_cast<std::size_t>(mode)];
     Vector<double> a = Vector<double>::Zero(12), q(12), qd(12);
     JointCommand held = JointCommand::zeros(12);
+    GaitExpert<KinematicHarness> expert;
     for (int e = 0; e < static_cast<int>(episodes); ++e) {
       EpisodeSpec sp;
       sp.x = 1.0;
@@ -108,6 +115,7 @@ int main(int argc, char** argv) {
       task.reset(sim, sp, rng);
       ScriptedGait gait(terrain_aware_gait());
       gait.reset(sim);
+      expert.reset(sim);
       for (int t = 0; t < static_cast<int>(max_steps); ++t) {
         a.setZero();
         StepOutcome o;
@@ -118,6 +126,11 @@ int main(int argc, char** argv) {
           o = task.step(sim, a, rng);
         } else if (mode == 2) {
           o = task.step_with_commands(sim, a, [&](const KinematicHarness& h, JointCommand& c) { gait.command(h, c); }, rng);
+        } else if (mode >= 4) {
+          expert.label(sim, robot, a);
+          if (mode == 5)
+            for (Index i = 0; i < 12; ++i) a(i) += std_dev * rng.normal();
+          o = task.step_with_commands(sim, a, [&](const KinematicHarness& h, JointCommand&) { expert.observe(h); }, rng);
         } else {
           // the action whose targets give, with the nominal gains and no feed-forward torque,
           // the torque the gait asks for at the start of the policy step (a copy of the gait
@@ -151,9 +164,11 @@ int main(int argc, char** argv) {
       }
       p.episodes += 1;
     }
+    replans[static_cast<std::size_t>(mode)] = expert.replans();
     std::printf("%-10s %9.1f %12.5f %12.4f %7.3f m/s\n", names[mode], p.steps / p.episodes, p.reward / p.steps, p.worst,
                 p.vx / p.steps);
   }
+  std::printf("(the expert started its gait again %ld times in %g episodes)\n", static_cast<long>(replans[4]), episodes);
   std::printf("\nper step, by term:\n%-24s", "term");
   for (const char* n : names) std::printf(" %10s", n);
   std::printf("\n");

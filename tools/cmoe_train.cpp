@@ -6,12 +6,23 @@
 //   cmoe_train [--variant cmoe|vanilla_moe|base] [--size official|small] [--envs N]
 //              [--iterations K] [--steps T] [--threads T] [--seed S] [--out DIR]
 //              [--checkpoint-every K] [--resume CHECKPOINT] [--quiet]
-//              [--init-std X] [--epochs N] [--lr X] [--lr-schedule adaptive|fixed]
+//              [--init-std X] [--epochs N] [--lr X] [--lr-schedule adaptive|fixed] [--entropy-coef X]
 //              [--policy-latent sample|mean] [--actor-hidden A,B,..] [--critic-hidden A,B,..]
 //              [--only-positive-rewards on|off] [--reward TERM=WEIGHT]...
+//              [--imitation COEF] [--imitation-iterations K] [--expert-share F] [--commands mixed|forward]
 //
 // --size small (the default) is the configuration for a 2-core machine (see small_config);
 // --size official is the authors' sizes and settings. The flags after --quiet override either.
+//
+// --imitation COEF adds COEF mse(mu, label) to the update's loss, the label being the
+// terrain-aware scripted gait's action at every state the policy visits (sim/gait_expert.hpp:
+// the policy drives, the gait labels, as in DAgger); the weight falls linearly to 0 at
+// iteration K (--imitation-iterations, all of them by default), PPO alone after it. With
+// --expert-share F a share of the environments (F at first, falling with the weight) acts on the
+// gait's labels plus the policy's noise, so that the states visited stay near a walk. Not in the
+// paper: the harness's own shortcut to walking on 2 cores (docs/results.md). --commands
+// forward draws only the hard commands (straight ahead, 0.3-1 m/s), which the gait's walk
+// ahead matches.
 //
 // Writes DIR/log.csv (one row per iteration: the reward, the terrain level and the update's
 // losses, for tools/plot_analysis.py --training), DIR/checkpoint.cmoe every K iterations and at
@@ -55,9 +66,10 @@ int usage() {
                "usage: cmoe_train [--variant cmoe|vanilla_moe|base] [--size official|small] [--envs N]\n"
                "         [--iterations K] [--steps T] [--threads T] [--seed S] [--out DIR]\n"
                "         [--checkpoint-every K] [--resume CHECKPOINT] [--quiet]\n"
-               "         [--init-std X] [--epochs N] [--lr X] [--lr-schedule adaptive|fixed]\n"
+               "         [--init-std X] [--epochs N] [--lr X] [--lr-schedule adaptive|fixed] [--entropy-coef X]\n"
                "         [--policy-latent sample|mean] [--actor-hidden A,B,..] [--critic-hidden A,B,..]\n"
-               "         [--only-positive-rewards on|off] [--reward TERM=WEIGHT]...\n");
+               "         [--only-positive-rewards on|off] [--reward TERM=WEIGHT]...\n"
+               "         [--imitation COEF] [--imitation-iterations K] [--expert-share F] [--commands mixed|forward]\n");
   return 2;
 }
 
@@ -110,10 +122,10 @@ std::string duration(double s) {
 
 int main(int argc, char** argv) {
   std::string variant_name = "cmoe", size = "small", out = "train", resume;
-  std::string schedule = "adaptive", latent, positive;
+  std::string schedule = "adaptive", latent, positive, commands = "mixed";
   double envs = 256, iterations = 500, steps = 24, threads = 2, seed = 1, every = 25;
   const double unset = std::numeric_limits<double>::quiet_NaN();
-  double init_std = unset, epochs = unset, lr = unset;
+  double init_std = unset, epochs = unset, lr = unset, imitation = 0, imitation_iterations = unset, expert_share = 0, entropy_coef = unset;
   std::vector<cmoe::Index> actor_hidden, critic_hidden;
   std::vector<std::pair<cmoe::RewardTerm, double>> reward_weights;  // --reward, in order
   bool quiet = false;
@@ -146,6 +158,11 @@ int main(int argc, char** argv) {
       reward_weights.emplace_back(t, w);
     }
     else if (a == "--lr-schedule" && i + 1 < argc) schedule = argv[++i];
+    else if (a == "--commands" && i + 1 < argc) commands = argv[++i];
+    else if (a == "--imitation" && number(imitation)) {}
+    else if (a == "--expert-share" && number(expert_share)) {}
+    else if (a == "--entropy-coef" && number(entropy_coef)) {}
+    else if (a == "--imitation-iterations" && number(imitation_iterations)) {}
     else if (a == "--policy-latent" && i + 1 < argc) latent = argv[++i];
     else if (a == "--actor-hidden" && i + 1 < argc && parse_widths(argv[i + 1], actor_hidden)) ++i;
     else if (a == "--critic-hidden" && i + 1 < argc && parse_widths(argv[i + 1], critic_hidden)) ++i;
@@ -187,13 +204,20 @@ int main(int argc, char** argv) {
   if (std::isnan(init_std)) init_std = small ? 0.5 : 1.0;
   if (std::isnan(epochs)) epochs = small ? 3 : 5;
   if (!(init_std > 0 && init_std < 100) || !(epochs >= 1 && epochs <= 1000 && epochs == static_cast<int>(epochs)) ||
-      !(std::isnan(lr) || (lr > 0 && lr < 1))) {
-    std::fprintf(stderr, "--init-std: in (0, 100); --epochs: an integer in [1, 1000]; --lr: in (0, 1)\n");
+      !(std::isnan(lr) || (lr > 0 && lr < 1)) || !(std::isnan(entropy_coef) || (entropy_coef >= 0 && entropy_coef < 10))) {
+    std::fprintf(stderr, "--init-std: in (0, 100); --epochs: an integer in [1, 1000]; --lr: in (0, 1); --entropy-coef: in [0, 10)\n");
     return 2;
   }
   if ((schedule != "adaptive" && schedule != "fixed") || (latent != "sample" && latent != "mean") ||
       (positive != "on" && positive != "off")) {
     std::fprintf(stderr, "--lr-schedule: adaptive or fixed; --policy-latent: sample or mean; --only-positive-rewards: on or off\n");
+    return 2;
+  }
+  if (std::isnan(imitation_iterations)) imitation_iterations = iterations;
+  if (!(imitation >= 0 && imitation <= 1e6) || !(imitation_iterations >= 1) || !(expert_share >= 0 && expert_share <= 1) ||
+      (expert_share > 0 && !(imitation > 0)) || (commands != "mixed" && commands != "forward")) {
+    std::fprintf(stderr, "--imitation: in [0, 1e6]; --imitation-iterations: at least 1; --expert-share: in [0, 1], with --imitation;"
+                         " --commands: mixed or forward\n");
     return 2;
   }
   const bool only_positive = positive == "on";
@@ -224,6 +248,8 @@ int main(int argc, char** argv) {
   ec.threads = static_cast<cmoe::Index>(threads);
   ec.seed = static_cast<std::uint64_t>(seed);
   ec.task.rewards.only_positive = only_positive;
+  if (commands == "forward") ec.task.commands.easy_fraction = 0.0;
+  ec.expert = imitation > 0;
   nlohmann::json weights = nlohmann::json::object();
   for (const auto& [t, w] : reward_weights) {
     ec.task.rewards.weight(t) = w;
@@ -238,8 +264,12 @@ int main(int argc, char** argv) {
   pc.n_steps = static_cast<cmoe::Index>(steps);
   pc.n_epochs = static_cast<cmoe::Index>(epochs);
   if (!std::isnan(lr)) pc.learning_rate = lr;
+  if (!std::isnan(entropy_coef)) pc.entropy_coef = entropy_coef;
   if (schedule == "fixed") pc.schedule = cmoe::LrSchedule::Fixed;
   pc.sample_policy_latent = latent == "sample";
+  // the imitation weight at the start of iteration i (0-based): linear to 0 at K
+  auto anneal_at = [&](std::int64_t i) { return std::max(0.0, 1.0 - static_cast<double>(i) / imitation_iterations); };
+  pc.imitation_coef = imitation;
   auto runner = cmoe::make_on_policy_runner(model, *env.value(), pc);
   if (!runner) {
     std::fprintf(stderr, "%s\n", runner.error().message().c_str());
@@ -250,8 +280,10 @@ int main(int argc, char** argv) {
                {"steps", pc.n_steps},     {"seed", ec.seed}, {"threads", ec.threads},
                {"init_std", model.config.init_std}, {"actor_hidden", model.config.actor_hidden},
                {"critic_hidden", model.config.critic_hidden}, {"epochs", pc.n_epochs},
-               {"learning_rate", pc.learning_rate}, {"lr_schedule", schedule}, {"policy_latent", latent},
-               {"only_positive_rewards", only_positive}, {"reward_weights", weights}};
+               {"learning_rate", pc.learning_rate}, {"lr_schedule", schedule}, {"entropy_coef", pc.entropy_coef}, {"policy_latent", latent},
+               {"only_positive_rewards", only_positive}, {"reward_weights", weights},
+               {"imitation", imitation}, {"imitation_iterations", imitation_iterations}, {"expert_share", expert_share},
+               {"commands", commands}};
   if (!resume.empty()) {
     if (cmoe::Status s = cmoe::io::restore_checkpoint(resume, runner.value().ppo(), state); !s) {
       std::fprintf(stderr, "%s\n", s.message().c_str());
@@ -275,7 +307,7 @@ int main(int argc, char** argv) {
   }
   if (first == 0)
     log << "iteration,mean_reward,mean_episode_return,mean_episode_length,terrain_level,surrogate_loss,value_loss,"
-           "contrastive_loss,estimator_loss,kl,learning_rate,action_std,collection_s,update_s\n";
+           "contrastive_loss,estimator_loss,kl,learning_rate,action_std,collection_s,update_s,imitation_coef,imitation_loss\n";
   std::fprintf(stderr, "cmoe_train: %s (%s, %ld parameters), %ld environments x %ld steps, %ld threads, seed %ld, iterations %ld..%ld\n",
                variant_name.c_str(), size.c_str(), static_cast<long>(cmoe::parameter_count(model)), static_cast<long>(ec.n_envs),
                static_cast<long>(pc.n_steps), static_cast<long>(ec.threads), static_cast<long>(ec.seed), static_cast<long>(first),
@@ -295,16 +327,21 @@ int main(int argc, char** argv) {
   const auto t0 = std::chrono::steady_clock::now();
   double reward_avg = 0;
   for (std::int64_t i = first; i < last; ++i) {
+    const double coef = imitation * anneal_at(i);
+    if (imitation > 0) {  // (the environments have an expert: ec.expert)
+      (void)runner.value().set_imitation_coef(coef);
+      (void)runner.value().set_expert_share(expert_share * anneal_at(i));
+    }
     const cmoe::IterationStats it = runner.value().iterate(rng);
     if (!it.update.status.ok()) std::fprintf(stderr, "\niteration %ld: %s\n", static_cast<long>(i), it.update.status.message().c_str());
     const double level = env.value()->mean_level();
     reward_avg = i == first ? it.mean_reward : 0.9 * reward_avg + 0.1 * it.mean_reward;
     char row[512];
-    std::snprintf(row, sizeof row, "%ld,%.6g,%.6g,%.6g,%.4f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.4g,%.3f,%.3f\n", static_cast<long>(i + 1),
+    std::snprintf(row, sizeof row, "%ld,%.6g,%.6g,%.6g,%.4f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.4g,%.3f,%.3f,%.4g,%.6g\n", static_cast<long>(i + 1),
                   it.mean_reward, it.mean_episode_return, it.mean_episode_length, level, it.update.surrogate_loss,
                   it.update.value_loss, it.update.contrastive_loss, it.update.state_estimator_loss + it.update.terrain_estimator_loss,
                   it.update.kl_mean, it.update.learning_rate, static_cast<double>(model.std.mean()), it.collection_seconds,
-                  it.update_seconds);
+                  it.update_seconds, coef, it.update.imitation_loss);
     log << row << std::flush;
     const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const double per = elapsed / static_cast<double>(i + 1 - first);
@@ -313,10 +350,10 @@ int main(int argc, char** argv) {
       const int width = 24, filled = static_cast<int>(width * static_cast<double>(i + 1) / static_cast<double>(last));
       std::string bar(static_cast<std::size_t>(filled), '=');
       bar.resize(static_cast<std::size_t>(width), ' ');
-      std::fprintf(stderr, "%s[%s] %ld/%ld %3.0f%% | %.2f s/it | ETA %s | reward %.4f | level %.2f | kl %.4f | lr %.1e%s",
+      std::fprintf(stderr, "%s[%s] %ld/%ld %3.0f%% | %.2f s/it | ETA %s | reward %.4f | level %.2f | kl %.4f | lr %.1e | imit %.3f%s",
                    tty ? "\r" : "", bar.c_str(), static_cast<long>(i + 1), static_cast<long>(last),
                    100.0 * static_cast<double>(i + 1) / static_cast<double>(last), per, duration(eta).c_str(), reward_avg, level,
-                   it.update.kl_mean, it.update.learning_rate, tty ? "   " : "\n");
+                   it.update.kl_mean, it.update.learning_rate, it.update.imitation_loss, tty ? "   " : "\n");
     }
     if ((i + 1) % static_cast<std::int64_t>(every) == 0 && i + 1 < last && !save(i + 1)) return 1;
   }

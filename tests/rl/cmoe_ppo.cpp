@@ -31,6 +31,7 @@ RolloutStorage<S> storage_from(const ActorCritic<S>& m, const Json& c) {
   st.values = as_batch<S>(d["old_values"]);
   st.returns = as_batch<S>(d["returns"]);
   st.advantages = as_batch<S>(d["advantages"]);
+  if (d.contains("expert")) st.expert_actions = as_batch<S>(d["expert"]);
   st.step = st.n_steps;
   return st;
 }
@@ -48,6 +49,7 @@ PpoConfig config_from(const Json& c) {
   o.entropy_coef = p["entropy_coef"];
   o.max_grad_norm = p["max_grad_norm"];
   o.kld_weight = p["kld_weight"];
+  o.imitation_coef = p.value("imitation_coef", 0.0);
   o.sample_policy_latent = true;
   return o;
 }
@@ -126,6 +128,43 @@ TEST_CASE("one CMoE PPO update equals the PyTorch twin's, every variant (double)
     MESSAGE(std::string(variant) << ": worst parameter error after the update (double) " << err);
     CHECK(err <= 1e-10);
   }
+}
+
+TEST_CASE("an update with the imitation loss equals the PyTorch twin's (double)") {
+  for (const char* variant : {"cmoe", "base"}) {
+    INFO("variant " << std::string(variant));
+    const Json& c = golden("ppo.json")["update_imitation"][variant];
+    ActorCritic<double> m = fixture_model_double(c["config"]);
+    const RolloutStorage<double> st = storage_from(m, c);
+    const PpoConfig cfg = config_from(c);
+    REQUIRE(cfg.imitation_coef == 0.5);
+    auto ppo = make_cmoe_ppo(m, cfg, c["n_envs"].get<Index>());
+    REQUIRE(ppo.ok());
+    const FixtureNoise<double> noise(c["noise"]);
+    const PpoUpdateStats s =
+        ppo.value().update(m, st, c["permutation"].get<std::vector<Index>>(), noise.source());
+    REQUIRE(s.status.ok());
+    const Json& rec = c["records"];
+    CHECK(mean_of(rec, "imitation") > 0.1);
+    CHECK(s.imitation_loss == doctest::Approx(mean_of(rec, "imitation")).epsilon(1e-9));
+    CHECK(s.surrogate_loss == doctest::Approx(mean_of(rec, "surrogate")).epsilon(1e-9));
+    CHECK(s.grad_norm == doctest::Approx(mean_of(rec, "grad_norm")).epsilon(1e-9));
+    CHECK(s.total_loss == doctest::Approx(mean_of(rec, "total")).epsilon(1e-9));
+    CHECK(worst_parameter_error(m, c["parameters"]) <= 1e-10);
+  }
+  // without the labels the update refuses, naming them, and moves nothing
+  const Json& c = golden("ppo.json")["update_imitation"]["base"];
+  ActorCritic<double> m = fixture_model_double(c["config"]);
+  RolloutStorage<double> st = storage_from(m, c);
+  st.expert_actions.resize(0, 0);
+  auto ppo = make_cmoe_ppo(m, config_from(c), c["n_envs"].get<Index>());
+  REQUIRE(ppo.ok());
+  const Matrix<double> before = m.std;
+  Rng rng(1);
+  const PpoUpdateStats s = ppo.value().update(m, st, rng);
+  CHECK_FALSE(s.status.ok());
+  CHECK(s.status.message().find("expert_actions") != std::string::npos);
+  CHECK(m.std == before);
 }
 
 TEST_CASE("one CMoE PPO update equals the PyTorch twin's within 1e-4 in float") {

@@ -33,3 +33,56 @@ TEST_CASE("PPO with the CMoE network learns ContextReach") {
   CHECK(last >= first + 0.12);
   CHECK(last >= 2.0 * first);
 }
+
+// Imitation on ContextReach, whose expert gives the action with the target as its PD
+// equilibrium: with imitation_coef 1 and a quarter of the environments acting on the expert's
+// labels, 15 iterations bring mse(mu, label) down by a fifth at least,
+// the driven samples carry no advantage, and the reward per step rises 0.1 above PPO's alone.
+TEST_CASE("imitation learns the expert's actions, its driven samples out of the surrogate") {
+  auto run = [](double coef, double share, double& imitation_first, double& imitation_last) {
+    ContextReachConfig ec;
+    ec.n_envs = 32;
+    ContextReach<float> env(ec);
+    Rng rng(2);
+    ActorCritic<float> model = make_actor_critic<float>(context_reach_policy(PolicyVariant::Base, ec), rng);
+    PpoConfig pc = official_ppo_config();
+    pc.imitation_coef = coef;
+    auto runner = make_on_policy_runner(model, env, pc);
+    REQUIRE(runner.ok());
+    REQUIRE(runner.value().set_expert_share(share).ok());
+    double reward = 0;
+    for (int i = 0; i < 15; ++i) {
+      const IterationStats it = runner.value().iterate(rng);
+      REQUIRE(it.update.status.ok());
+      if (i == 0) imitation_first = it.update.imitation_loss;
+      imitation_last = it.update.imitation_loss;
+      if (i >= 10) reward += it.mean_reward / 5.0;
+    }
+    const RolloutStorage<float>& st = runner.value().storage();
+    const Index driven = static_cast<Index>(std::lround(share * 32));
+    for (Index t = 0; t < st.n_steps; ++t) {
+      if (driven > 0) CHECK(st.advantages.middleCols(st.column(t), driven).cwiseAbs().maxCoeff() == 0.0f);
+      if (driven < 32) CHECK(st.advantages.middleCols(st.column(t) + driven, 32 - driven).cwiseAbs().maxCoeff() > 0.0f);
+    }
+    CHECK(st.log_probs.allFinite());
+    return reward;
+  };
+  double f0 = 0, l0 = 0, f1 = 0, l1 = 0;
+  const double ppo = run(0.0, 0.0, f0, l0);
+  const double imitated = run(1.0, 0.25, f1, l1);
+  MESSAGE("reward per step over iterations 11-15: PPO " << ppo << ", with imitation " << imitated
+                                                        << "; mse(mu, label) " << f1 << " -> " << l1);
+  CHECK(f0 == 0.0);  // (no imitation, no loss)
+  CHECK(l1 < 0.8 * f1);
+  CHECK(imitated > ppo + 0.1);
+  // the runner refuses weights and shares out of range
+  ContextReach<float> env;
+  Rng rng(1);
+  ActorCritic<float> model = make_actor_critic<float>(context_reach_policy(PolicyVariant::Base, {}), rng);
+  auto runner = make_on_policy_runner(model, env, official_ppo_config());
+  REQUIRE(runner.ok());
+  CHECK_FALSE(runner.value().set_imitation_coef(-1.0).ok());
+  CHECK_FALSE(runner.value().set_imitation_coef(std::nan("")).ok());
+  CHECK_FALSE(runner.value().set_expert_share(1.5).ok());
+  CHECK(runner.value().set_expert_share(1.0).ok());
+}

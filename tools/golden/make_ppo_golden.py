@@ -10,6 +10,8 @@ gae      T = 5, N = 3 random rewards and values with some dones: returns, advant
 losses   B = 16 log-probabilities, advantages and values, built so that ratios and value changes
          fall inside, outside and exactly on the clip range: L_surr, L_V (clipped and plain) and
          their autograd gradients (float64)
+update_imitation.<variant>  cmoe and base as update.<variant>, with imitation_coef 0.5 and
+         expert labels old_mu + N(0, 1): the loss gains 0.5 F.mse_loss(mu, expert)
 update.<variant>  the small networks of network.json (hashed weights) in float64; 24 samples
          (N = 4, T = 6) of random data, 2 epochs x 2 minibatches, a fixed permutation and fixed
          reparameterisation noise: the parameters after the update and every step's record
@@ -84,7 +86,7 @@ def loss_case():
     return out
 
 
-def update_case(variant):
+def update_case(variant, imitation_coef=0.0):
     c = small_config(variant)
     model = hashed.fill_module(cmoe_twin.ActorCritic(c)).to(D)
     g = torch.Generator().manual_seed(3)
@@ -113,6 +115,8 @@ def update_case(variant):
     cfg = {"n_epochs": 2, "n_minibatches": 2, "clip": 0.2, "learning_rate": 1e-3, "desired_kl": 0.01,
            "value_coef": 1.0, "entropy_coef": 0.01, "max_grad_norm": 1.0, "kld_weight": 0.005,
            "terrain_target": "input"}
+    if imitation_coef != 0.0:  # labels drawn after the case's other data, so those stay the same
+        cfg["imitation_coef"] = imitation_coef
     perm = torch.randperm(n, generator=g).tolist()
     mb = n // cfg["n_minibatches"]
     noise = {}
@@ -123,6 +127,8 @@ def update_case(variant):
                 e = torch.rand(mb, nz, generator=g, dtype=D)  # the authors' U[0, 1)
                 noise[(kind, epoch, k)] = e
                 out_noise.append({"kind": kind, "epoch": epoch, "minibatch": k, "eps": t(e)})
+    if imitation_coef != 0.0:
+        data["expert"] = old_mu + torch.randn(old_mu.shape, generator=g, dtype=D)
     records = cmoe_ppo_twin.cmoe_ppo_update(model, data, perm, noise, cfg)
     return {"config": c, "ppo": cfg, "n_envs": N, "n_steps": T,
             "data": {k: t(v) for k, v in data.items()}, "permutation": perm, "noise": out_noise,
@@ -134,7 +140,8 @@ def main():
     out = sys.argv[1] if len(sys.argv) > 1 else os.path.join(HERE, "..", "..", "tests", "golden", "ppo.json")
     g = {"generator": "tools/golden/make_ppo_golden.py", "torch_version": torch.__version__,
          "gae": gae_case(), "losses": loss_case(),
-         "update": {v: update_case(v) for v in ("cmoe", "vanilla_moe", "base")}}
+         "update": {v: update_case(v) for v in ("cmoe", "vanilla_moe", "base")},
+         "update_imitation": {v: update_case(v, 0.5) for v in ("cmoe", "base")}}
     with open(out, "w") as f:
         json.dump(g, f, separators=(",", ":"))
         f.write("\n")

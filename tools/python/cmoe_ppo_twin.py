@@ -7,6 +7,7 @@ Samples are flattened step-major (index t * N + e), as the C++ storage holds the
 """
 import torch
 import torch.nn as nn
+import torch.nn.functional as F
 from torch.distributions import Normal
 
 import cmoe_twin
@@ -58,7 +59,8 @@ def policy_parameters(model):
 
 def cmoe_ppo_update(model, data, perm, noise, cfg):
     """One update. data: dict of (n_samples, .) tensors obs, critic, next_critic, actions,
-    old_mu, old_sigma, old_logp, old_values, returns, advantages. perm: sample order. noise:
+    old_mu, old_sigma, old_logp, old_values, returns, advantages (and expert, the imitation
+    labels, when cfg's imitation_coef is not 0). perm: sample order. noise:
     dict (kind, epoch, k) -> (mb, n_latent) tensor, kind in policy / state / contrastive.
     Returns per-step records."""
     L = model.L
@@ -129,6 +131,10 @@ def cmoe_ppo_update(model, data, perm, noise, cfg):
             surr = surrogate_loss(logp, old_logp, adv, cfg["clip"])
             vloss = value_loss(value, old_v, ret, cfg["clip"])
             loss = surr + cfg["value_coef"] * vloss - cfg["entropy_coef"] * entropy.mean() + closs
+            imitation = torch.zeros(())
+            if cfg.get("imitation_coef", 0.0) != 0.0:
+                imitation = F.mse_loss(mean, data["expert"][idx])
+                loss = loss + cfg["imitation_coef"] * imitation
             opt.zero_grad()
             loss.backward()
             norm = nn.utils.clip_grad_norm_(params, cfg["max_grad_norm"])
@@ -136,5 +142,5 @@ def cmoe_ppo_update(model, data, perm, noise, cfg):
             records.append({"surrogate": float(surr), "value": float(vloss), "entropy": float(entropy.mean()),
                             "contrastive": float(closs), "state_estimator": float(se_total),
                             "terrain_estimator": float(te_loss), "kl_mean": kl_mean, "lr": lr,
-                            "grad_norm": float(norm), "total": float(loss)})
+                            "grad_norm": float(norm), "total": float(loss), "imitation": float(imitation)})
     return records

@@ -14,7 +14,8 @@
 ///      L_AE with its own input (or the critic's noise-free heights);
 ///   4. CMoE: the contrastive loss, with the policy input rebuilt from the updated estimators and
 ///      a second gate pass (compute_contrastive_loss), prototypes normalised first;
-///   5. total = L_surr + value_coef L_V + contrastive_coef L_C - entropy_coef H; one backward,
+///   5. total = L_surr + value_coef L_V + contrastive_coef L_C - entropy_coef H
+///      (+ imitation_coef mse(mu, expert action) when imitating); one backward,
 ///      global-norm clipping to max_grad_norm and an Adam step of every parameter but the
 ///      estimators' (their gradients from this loss are zero: their outputs are constants).
 ///
@@ -34,6 +35,7 @@
 #include "cmoe/nn/adam.hpp"
 #include "cmoe/nn/gaussian.hpp"
 #include "cmoe/nn/grad_clip.hpp"
+#include "cmoe/nn/mse.hpp"
 #include "cmoe/nn/parameters.hpp"
 #include "cmoe/policy/actor_critic.hpp"
 #include "cmoe/rl/env.hpp"
@@ -60,6 +62,7 @@ struct PpoUpdateStats {
   double reconstruction_loss = 0;
   double kld = 0;
   double terrain_estimator_loss = 0;  ///< L_AE (not Vanilla MoE)
+  double imitation_loss = 0;          ///< mse(mu, expert action) (imitation_coef > 0)
   double kl_mean = 0;                 ///< mean KL(acting policy || current) before each step
   double clip_fraction = 0;
   double grad_norm = 0;               ///< global norm of the main gradient before clipping
@@ -138,7 +141,7 @@ class CmoePpo {
     obs_ = Matrix<S>::Zero(L.actor_size, mb_);
     critic_ = Matrix<S>::Zero(L.critic_size, mb_);
     next_critic_ = Matrix<S>::Zero(L.critic_size, mb_);
-    actions_ = old_mu_ = old_sigma_ = d_mu_ = Matrix<S>::Zero(n_act, mb_);
+    actions_ = old_mu_ = old_sigma_ = d_mu_ = expert_ = d_imitation_ = Matrix<S>::Zero(n_act, mb_);
     old_logp_ = old_value_ = returns_ = adv_ = d_logp_ = d_value_ = Matrix<S>::Zero(1, mb_);
     logp_ = entropy_ = kl_ = d_entropy_ = Vector<S>::Zero(mb_);
     d_sigma_ = d_sigma_entropy_ = Vector<S>::Zero(n_act);
@@ -149,6 +152,10 @@ class CmoePpo {
   const PpoConfig& config() const noexcept { return config_; }
   double learning_rate() const noexcept { return lr_; }
   void set_learning_rate(double lr) noexcept { lr_ = lr; }
+  /// The imitation weight from the next update on (an annealing schedule; >= 0, finite).
+  void set_imitation_coef(double c) noexcept {
+    if (std::isfinite(c) && c >= 0) config_.imitation_coef = c;
+  }
   Index batch_size() const noexcept { return batch_; }
   Index minibatch_size() const noexcept { return mb_; }
   std::int64_t updates() const noexcept { return updates_; }  ///< updates done
@@ -214,6 +221,10 @@ class CmoePpo {
     if (st.n_critic_obs() != L.critic_size)
       return bad("storage/n_critic_obs", L.critic_size, st.n_critic_obs());
     if (st.n_actions() != m.n_actions()) return bad("storage/n_actions", m.n_actions(), st.n_actions());
+    if (config_.imitation_coef > 0 && (st.expert_actions.rows() != st.n_actions() || st.expert_actions.cols() != batch_))
+      return make_error(ErrorCode::InvalidArgument, "storage/expert_actions", "the expert's actions of every sample",
+                        std::to_string(st.expert_actions.cols()) + " columns",
+                        "CmoePpo::update: imitation_coef > 0 needs an environment with an expert");
     if (obs_.rows() != L.actor_size || !adam_.matches(detail::policy_tensors(tensors(m)),
                                                       detail::policy_tensors(tensors(grad_))))
       return make_error(ErrorCode::InvalidArgument, "model", "the model the trainer was made for",
@@ -259,6 +270,8 @@ class CmoePpo {
         detail::gather_columns(st.values, idx, B, old_value_);
         detail::gather_columns(st.returns, idx, B, returns_);
         detail::gather_columns(st.advantages, idx, B, adv_);
+        const bool imitate = c.imitation_coef > 0;
+        if (imitate) detail::gather_columns(st.expert_actions, idx, B, expert_);
 
         // 1. the current policy on the minibatch
         if (sample) noise(LatentDraw::Policy, epoch, k, eps_policy_);
@@ -326,8 +339,9 @@ class CmoePpo {
         const double v_loss =
             value_loss<S>(value, old_value_, returns_, c.clip, c.clipped_value_loss, &d_value_row);
         const double entropy_mean = entropy_.template cast<double>().mean();
+        const double im_loss = imitate ? mse<S>(mu, expert_) : 0.0;
         const double total = surr.loss + c.value_coef * v_loss + c.contrastive_coef * c_loss -
-                             c.entropy_coef * entropy_mean;
+                             c.entropy_coef * entropy_mean + c.imitation_coef * im_loss;
 
         // logp -> mu, std; entropy -> std
         gaussian_log_prob_backward<S>(mu, sigma, actions_, Eigen::Map<const Vector<S>>(d_logp_.data(), B),
@@ -335,6 +349,10 @@ class CmoePpo {
         d_entropy_.setConstant(static_cast<S>(-c.entropy_coef / static_cast<double>(B)));
         gaussian_entropy_backward<S>(sigma, d_entropy_, d_sigma_entropy_);
         grad_.std += d_sigma_ + d_sigma_entropy_;
+        if (imitate) {
+          mse_backward<S>(mu, expert_, d_imitation_, static_cast<S>(c.imitation_coef));
+          d_mu_ += d_imitation_;
+        }
         actor_backward(m, ws_, d_mu_, grad_);
         d_value_ *= static_cast<S>(c.value_coef);
         critic_backward(m, ws_, d_value_, grad_);
@@ -363,6 +381,7 @@ class CmoePpo {
         stats.reconstruction_loss += se.reconstruction;
         stats.kld += se.kld;
         stats.terrain_estimator_loss += te_loss;
+        stats.imitation_loss += im_loss;
         stats.kl_mean += kl_mean;
         stats.grad_norm += norm;
       }
@@ -371,7 +390,7 @@ class CmoePpo {
     for (double* v : {&stats.surrogate_loss, &stats.clip_fraction, &stats.value_loss, &stats.entropy,
                       &stats.contrastive_loss, &stats.total_loss, &stats.state_estimator_loss,
                       &stats.velocity_loss, &stats.reconstruction_loss, &stats.kld,
-                      &stats.terrain_estimator_loss, &stats.kl_mean, &stats.grad_norm})
+                      &stats.terrain_estimator_loss, &stats.imitation_loss, &stats.kl_mean, &stats.grad_norm})
       *v /= n;
     for (double& w : stats.gate_weight_mean) w /= n * static_cast<double>(B);
     stats.learning_rate = lr_;
@@ -402,7 +421,7 @@ class CmoePpo {
   TerrainEstimatorGrad<S> te_grad_;
   Adam<S> te_adam_;
   ActorCriticWorkspace<S> ws_;
-  Matrix<S> obs_, critic_, next_critic_, actions_, old_mu_, old_sigma_, d_mu_;
+  Matrix<S> obs_, critic_, next_critic_, actions_, old_mu_, old_sigma_, d_mu_, expert_, d_imitation_;
   Matrix<S> old_logp_, old_value_, returns_, adv_, d_logp_, d_value_;  // (1 x m)
   Vector<S> logp_, entropy_, kl_, d_entropy_;                          // (m)
   Vector<S> d_sigma_, d_sigma_entropy_;

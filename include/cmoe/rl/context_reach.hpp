@@ -19,6 +19,8 @@
 ///                the state estimator's velocity target)
 ///   reward       exp(-|q - q*|^2 / sigma^2) - action_rate_weight |a - a_prev|^2
 ///   episode      terminated when |q_i| > q_limit, truncated after episode_length steps
+///   expert       expert_actions(): the action whose PD equilibrium is the target,
+///                a* = clip((q* - d / kp) / action_scale), for imitation tests
 ///
 /// The frame follows the CMoE order (command x [2, 2, 0.25], angular velocity (zero here),
 /// projected gravity (0, 0, -1), q, q̇ x 0.05, last action); the actor observation is the history
@@ -149,6 +151,16 @@ class ContextReach final : public VecEnv<S> {
   }
   const ContextReachConfig& config() const noexcept { return c_; }
   const ObservationLayout& layout() const noexcept { return L_; }
+  bool has_expert() const override { return true; }
+  bool expert_actions(MatrixRef<S> out) override {
+    if (out.rows() != 2 || out.cols() != c_.n_envs) return false;
+    for (Index e = 0; e < c_.n_envs; ++e) {
+      const Env& s = envs_[static_cast<std::size_t>(e)];
+      for (int i = 0; i < 2; ++i)
+        out(i, e) = static_cast<S>(std::clamp((s.target[i] - s.d[i] / c_.kp) / c_.action_scale, -c_.action_clip, c_.action_clip));
+    }
+    return true;
+  }
   /// The context of environment e's current episode.
   Index context(Index e) const noexcept { return envs_[static_cast<std::size_t>(e)].context; }
 

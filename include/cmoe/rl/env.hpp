@@ -87,6 +87,14 @@ class VecEnv {
   virtual void reset(Rng& rng, EnvBuffers<S>& out) = 0;
   /// Applies `actions` (n_actions x n_envs) and fills `out` (see the file comment).
   virtual void step(const ConstMatrixRef<S>& actions, Rng& rng, EnvBuffers<S>& out) = 0;
+  /// Whether the environments have an expert that labels their states (imitation).
+  virtual bool has_expert() const { return false; }
+  /// The expert's actions at the current states (n_actions x n_envs, finite); false, with
+  /// `out` untouched, when there is no expert or `out` has another shape.
+  virtual bool expert_actions(MatrixRef<S> out) {
+    (void)out;
+    return false;
+  }
 };
 
 }  // namespace cmoe

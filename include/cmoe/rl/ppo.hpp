@@ -52,6 +52,9 @@ struct PpoConfig {
   double lr_max = 1e-2;
   double value_coef = 1.0;  ///< value_loss_coef
   double entropy_coef = 0.01;
+  /// Imitation (not in the authors' update): the weight of mse(mu, expert action) over the
+  /// minibatch, which needs the storage's expert actions. 0: off.
+  double imitation_coef = 0.0;
   double max_grad_norm = 1.0;      ///< global norm of the main step
   bool clipped_value_loss = true;  ///< use_clipped_value_loss
   bool normalize_advantages = true;  ///< over the whole batch (rsl_rl v1)
@@ -97,6 +100,7 @@ inline Status validate(const PpoConfig& c) {
     return bad("desired_kl", "> 0", c.desired_kl);
   if (!finite_nonneg(c.value_coef)) return bad("value_coef", ">= 0", c.value_coef);
   if (!finite_nonneg(c.entropy_coef)) return bad("entropy_coef", ">= 0", c.entropy_coef);
+  if (!finite_nonneg(c.imitation_coef)) return bad("imitation_coef", ">= 0", c.imitation_coef);
   if (!(c.max_grad_norm > 0.0)) return bad("max_grad_norm", "> 0", c.max_grad_norm);
   if (!(c.estimator_max_grad_norm > 0.0))
     return bad("estimator_max_grad_norm", "> 0", c.estimator_max_grad_norm);

@@ -38,6 +38,7 @@ struct RolloutStorage {
   Matrix<S> timeouts;         ///< (1 x T N) 1 when it ended by truncation
   Matrix<S> returns;          ///< (1 x T N)
   Matrix<S> advantages;       ///< (1 x T N)
+  Matrix<S> expert_actions;   ///< (n_actions x T N) imitation labels; empty (0 columns) without
 
   Index size() const noexcept { return n_envs * n_steps; }
   bool full() const noexcept { return step == n_steps; }
@@ -91,6 +92,17 @@ void record_action(RolloutStorage<S>& r, const ConstMatrixRef<S>& actor_obs,
   }
   r.values.middleCols(c, N) = values;
   r.log_probs.middleCols(c, N) = log_probs;
+}
+
+/// Records the expert's actions at the current step's states (before record_outcome), sizing
+/// `expert_actions` on first use.
+template <class S>
+void record_expert_actions(RolloutStorage<S>& r, const ConstMatrixRef<S>& labels) {
+  CMOE_ASSERT(r.step < r.n_steps, "record_expert_actions: the storage is full");
+  CMOE_ASSERT(labels.rows() == r.n_actions() && labels.cols() == r.n_envs, "record_expert_actions: shape");
+  if (r.expert_actions.rows() != r.n_actions() || r.expert_actions.cols() != r.size())
+    r.expert_actions = Matrix<S>::Zero(r.n_actions(), r.size());
+  r.expert_actions.middleCols(r.column(r.step), r.n_envs) = labels;
 }
 
 /// Records the environment's answer to the current step's actions and advances the step:

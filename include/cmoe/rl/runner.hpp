@@ -11,9 +11,19 @@
 /// values from a fresh act() on the final observations. (The authors' compute_returns reuses the
 /// gate weights of the previous step's act(); here the final values use the final observations'
 /// own weights.) Episode returns and lengths are tracked across iterations.
+///
+/// Imitation (`imitation_coef` > 0, an environment with an expert): at every step the
+/// environment's expert labels the states the policy visits (the policy drives: DAgger), and
+/// the update adds imitation_coef mse(mu, label) to its loss. With an expert share f
+/// (set_expert_share), the first round(f N) environments act on the expert's label plus the
+/// policy's exploration noise instead of the policy's mean (the states stay near the expert's
+/// walk while the policy learns it). Their samples teach the imitation and value losses only:
+/// the storage records the policy's own sampled action with its log-probability and a zero
+/// advantage, so that PPO's ratio stays finite and its surrogate ignores them.
 
 #include "cmoe/core/config.hpp"
 #include "cmoe/core/rng.hpp"
+#include "cmoe/core/status.hpp"
 #include "cmoe/core/types.hpp"
 #include "cmoe/nn/gaussian.hpp"
 #include "cmoe/policy/actor_critic.hpp"
@@ -23,6 +33,7 @@
 #include "cmoe/rl/rollout_storage.hpp"
 
 #include <chrono>  // steady_clock
+#include <cmath>   // isfinite, lround
 #include <limits>  // numeric_limits
 #include <string>  // to_string
 #include <vector>  // vector
@@ -54,7 +65,7 @@ class OnPolicyRunner {
     storage_ = make_rollout_storage<S>(spec, config.n_steps);
     buffers_ = make_env_buffers<S>(spec);
     ws_ = make_workspace(model, N_, WorkspaceKind::Training);
-    actions_ = Matrix<S>::Zero(spec.n_actions, N_);
+    actions_ = labels_ = Matrix<S>::Zero(spec.n_actions, N_);
     logp_ = Vector<S>::Zero(N_);
     eps_ = Matrix<S>::Zero(model.state_estimator.n_latent(), N_);
     episode_return_.assign(static_cast<std::size_t>(N_), 0.0);
@@ -79,9 +90,18 @@ class OnPolicyRunner {
       gaussian_sample<S>(rng, action_mean(ws_), sigma, actions_);
       gaussian_log_prob<S>(action_mean(ws_), sigma, actions_, logp_);
       const auto values = evaluate(m, ws_, buffers_.critic_obs);
+      bool driven = false;
+      if ((imitating() || n_driven_ > 0) && env_->expert_actions(labels_)) {
+        if (imitating()) record_expert_actions<S>(storage_, labels_);
+        if (n_driven_ > 0) {  // the expert's label with the policy's noise
+          driven = true;
+          executed_ = actions_;
+          for (Index e = 0; e < n_driven_; ++e) executed_.col(e) += labels_.col(e) - action_mean(ws_).col(e);
+        }
+      }
       record_action<S>(storage_, buffers_.actor_obs, buffers_.critic_obs, actions_, action_mean(ws_),
                        sigma, values, Eigen::Map<const Matrix<S>>(logp_.data(), 1, N_));
-      env_->step(actions_, rng, buffers_);
+      env_->step(driven ? executed_ : actions_, rng, buffers_);
       record_outcome(storage_, buffers_, config_.gamma);
       for (Index e = 0; e < N_; ++e) {
         const auto k = static_cast<std::size_t>(e);
@@ -102,6 +122,8 @@ class OnPolicyRunner {
     const auto last_values = evaluate(m, ws_, buffers_.critic_obs);
     compute_returns(storage_, last_values, config_.gamma, config_.lambda,
                     config_.normalize_advantages);
+    if (n_driven_ > 0)  // the expert's samples out of the surrogate
+      for (Index t = 0; t < config_.n_steps; ++t) storage_.advantages.middleCols(storage_.column(t), n_driven_).setZero();
     const auto t1 = clock::now();
     it.update = ppo_.update(*model_, storage_, rng);
     const auto t2 = clock::now();
@@ -117,10 +139,33 @@ class OnPolicyRunner {
   }
 
   CmoePpo<S>& ppo() noexcept { return ppo_; }
+  /// The imitation weight from the next iteration on (annealing). Errors: not finite or < 0,
+  /// or > 0 with an environment that has no expert.
+  Status set_imitation_coef(double c) {
+    if (!(std::isfinite(c) && c >= 0))
+      return make_error(ErrorCode::OutOfRange, "imitation_coef", ">= 0", std::to_string(c));
+    if (c > 0 && !env_->has_expert())
+      return make_error(ErrorCode::InvalidArgument, "imitation_coef", "an environment with an expert",
+                        "an environment without one");
+    ppo_.set_imitation_coef(c);
+    return {};
+  }
+  /// The share of the environments that act on the expert's labels, from the next iteration
+  /// on (annealing). Errors: outside [0, 1], or > 0 without an expert.
+  Status set_expert_share(double f) {
+    if (!(f >= 0 && f <= 1)) return make_error(ErrorCode::OutOfRange, "expert_share", "in [0, 1]", std::to_string(f));
+    if (f > 0 && !env_->has_expert())
+      return make_error(ErrorCode::InvalidArgument, "expert_share", "an environment with an expert",
+                        "an environment without one");
+    n_driven_ = static_cast<Index>(std::lround(f * static_cast<double>(N_)));
+    return {};
+  }
   const RolloutStorage<S>& storage() const noexcept { return storage_; }
   Index iterations() const noexcept { return iterations_; }
 
  private:
+  bool imitating() const noexcept { return ppo_.config().imitation_coef > 0; }
+
   void policy_step(const ActorCritic<S>& m, Rng& rng) {
     if (config_.sample_policy_latent) {
       draw_reparam_noise<S>(rng, config_.latent_noise, eps_);
@@ -135,11 +180,12 @@ class OnPolicyRunner {
   VecEnv<S>* env_;
   PpoConfig config_;
   Index N_ = 0;
+  Index n_driven_ = 0;  ///< environments acting on the expert's labels
   CmoePpo<S> ppo_;
   RolloutStorage<S> storage_;
   EnvBuffers<S> buffers_;
   ActorCriticWorkspace<S> ws_;
-  Matrix<S> actions_;
+  Matrix<S> actions_, labels_, executed_;
   Vector<S> logp_;
   Matrix<S> eps_;
   std::vector<double> episode_return_;
@@ -155,6 +201,9 @@ Result<OnPolicyRunner<S>> make_on_policy_runner(ActorCritic<S>& model, VecEnv<S>
   if (Status s = validate(config); !s) return s.error();
   if (Status s = validate(model.config); !s) return s.error();
   if (Status s = validate_env_for(model, env.spec()); !s) return s.error();
+  if (config.imitation_coef > 0 && !env.has_expert())
+    return make_error(ErrorCode::InvalidArgument, "imitation_coef", "an environment with an expert",
+                      "an environment without one");
   const Index batch = env.spec().n_envs * config.n_steps;
   if (batch < config.n_minibatches)
     return make_error(ErrorCode::InvalidArgument, "n_minibatches",

@@ -11,11 +11,16 @@
 /// so results do not depend on the number of threads. At each episode's end the environment's
 /// terrain level moves by the curriculum rule (terrain/curriculum.hpp) and it restarts on its
 /// tile's start platform.
+///
+/// With `expert` (adapters that are gait models and copyable: the kinematic harness), every
+/// environment also runs a `GaitExpert` (sim/gait_expert.hpp) that follows its episodes, and
+/// expert_actions() gives its labels at the current states for imitation.
 
 #include "cmoe/core/rng.hpp"
 #include "cmoe/core/status.hpp"
 #include "cmoe/core/types.hpp"
 #include "cmoe/rl/env.hpp"
+#include "cmoe/sim/gait_expert.hpp"
 #include "cmoe/sim/kinematic_harness.hpp"
 #include "cmoe/sim/locomotion_task.hpp"
 #include "cmoe/terrain/curriculum.hpp"
@@ -39,6 +44,8 @@ struct SimVecEnvConfig {
   bool curriculum_enabled = true;
   double spawn_noise = 0.5;       ///< xy noise on the start position (m), within the platform
   double yaw_noise = 0.0;         ///< U(+-this) start yaw (rad)
+  bool expert = false;            ///< a GaitExpert per environment (see the file comment)
+  ScriptedGaitConfig expert_gait = terrain_aware_gait();
 };
 
 inline Status validate(const SimVecEnvConfig& c) {
@@ -51,19 +58,29 @@ inline Status validate(const SimVecEnvConfig& c) {
   if (Status s = validate(c.tile); !s) return s;
   if (!(c.spawn_noise >= 0 && c.spawn_noise <= c.tile.start_platform))
     return make_error(ErrorCode::OutOfRange, "spawn_noise", "in [0, start_platform]", std::to_string(c.spawn_noise));
+  if (c.expert) return validate(c.expert_gait);
   return {};
 }
 
 /// The vectorised locomotion environment on adapter `A` (the kinematic harness by default).
 /// `make_adapter(terrain)` builds one adapter on the shared terrain.
+namespace detail {
+struct NoExpert {};
+}  // namespace detail
+
 template <class S, class A = KinematicHarness>
 class SimVecEnv final : public VecEnv<S> {
+  static constexpr bool kExpertCapable =
+      is_gait_model_v<A> && std::is_copy_constructible_v<A> && std::is_default_constructible_v<A>;
+  using Expert = std::conditional_t<kExpertCapable, GaitExpert<A>, detail::NoExpert>;
+
  public:
   using AdapterFactory = std::function<A(std::shared_ptr<const Heightfield>)>;
 
   SimVecEnv(SimVecEnvConfig c, RobotDescription robot, AdapterFactory make_adapter)
       : c_(std::move(c)), robot_(std::move(robot)) {
     CMOE_ASSERT(validate(c_).ok(), "SimVecEnv: invalid config (check validate())");
+    CMOE_ASSERT(!c_.expert || kExpertCapable, "SimVecEnv: an expert needs a copyable gait-model adapter");
     Rng terrain_rng(c_.seed ^ 0x7e22a1full);
     grid_ = std::make_shared<CurriculumGrid>(make_curriculum_grid(c_.curriculum, c_.tile, terrain_rng));
     terrain_ = std::shared_ptr<const Heightfield>(grid_, &grid_->field);
@@ -76,6 +93,9 @@ class SimVecEnv final : public VecEnv<S> {
       const Status s = tasks_.back().bind(adapters_.back());
       CMOE_ASSERT(s.ok(), "SimVecEnv: the adapter's joints do not match the robot description");
       rngs_.emplace_back(c_.seed * 0x9e3779b97f4a7c15ull + e + 1);
+    }
+    if constexpr (kExpertCapable) {
+      if (c_.expert) experts_.assign(n, Expert(c_.expert_gait));
     }
     levels_.assign(n, 0);
     columns_.assign(n, 0);
@@ -108,23 +128,27 @@ class SimVecEnv final : public VecEnv<S> {
     (void)rng;
     CMOE_ASSERT(actions.rows() == spec_.n_actions && actions.cols() == c_.n_envs, "SimVecEnv::step: actions shape");
     ensure(out);
-    auto work = [&](Index t, Index lo, Index hi) {
+    parallel([&](Index t, Index lo, Index hi) {
       Vector<double>& a = action_scratch_[static_cast<std::size_t>(t)];  // (one per thread)
       for (Index e = lo; e < hi; ++e) step_one(e, actions, a, out);
-    };
-    const Index T = std::min(c_.threads, c_.n_envs);
-    if (T <= 1) {
-      work(0, 0, c_.n_envs);
-      return;
+    });
+  }
+
+  bool has_expert() const override { return !experts_.empty(); }
+
+  bool expert_actions(MatrixRef<S> out) override {
+    if (experts_.empty() || out.rows() != spec_.n_actions || out.cols() != c_.n_envs) return false;
+    if constexpr (kExpertCapable) {
+      parallel([&](Index t, Index lo, Index hi) {
+        Vector<double>& a = action_scratch_[static_cast<std::size_t>(t)];
+        for (Index e = lo; e < hi; ++e) {
+          const std::size_t k = static_cast<std::size_t>(e);
+          experts_[k].label(adapters_[k], robot_, a);
+          out.col(e) = a.cast<S>();
+        }
+      });
     }
-    std::vector<std::thread> pool;
-    const Index chunk = (c_.n_envs + T - 1) / T;
-    for (Index t = 1; t < T; ++t) {
-      const Index lo = t * chunk, hi = std::min(c_.n_envs, lo + chunk);
-      if (lo < hi) pool.emplace_back(work, t, lo, hi);
-    }
-    work(0, 0, std::min(c_.n_envs, chunk));
-    for (auto& th : pool) th.join();
+    return true;
   }
 
   // ---- inspection --------------------------------------------------------------------------
@@ -180,6 +204,27 @@ class SimVecEnv final : public VecEnv<S> {
     sp.level = levels_[k];
     sp.difficulty = level_difficulty(levels_[k], c_.curriculum.n_levels);
     tasks_[k].reset(adapters_[k], sp, r);
+    if constexpr (kExpertCapable) {
+      if (!experts_.empty()) experts_[k].reset(adapters_[k]);
+    }
+  }
+
+  // work(thread, lo, hi) over the environments, split in contiguous blocks over the threads
+  template <class Work>
+  void parallel(const Work& work) {
+    const Index T = std::min(c_.threads, c_.n_envs);
+    if (T <= 1) {
+      work(Index(0), Index(0), c_.n_envs);
+      return;
+    }
+    std::vector<std::thread> pool;
+    const Index chunk = (c_.n_envs + T - 1) / T;
+    for (Index t = 1; t < T; ++t) {
+      const Index lo = t * chunk, hi = std::min(c_.n_envs, lo + chunk);
+      if (lo < hi) pool.emplace_back(work, t, lo, hi);
+    }
+    work(Index(0), Index(0), std::min(c_.n_envs, chunk));
+    for (auto& th : pool) th.join();
   }
 
   // (`critic_is_next`: the critic observation is the one just written to next_critic_obs)
@@ -234,7 +279,17 @@ class SimVecEnv final : public VecEnv<S> {
     }
     for (Index i = 0; i < spec_.n_actions; ++i) a(i) = static_cast<double>(actions(i, e));
     LocomotionTask<A>& t = tasks_[k];
-    const StepOutcome o = t.step(adapters_[k], a, rngs_[k]);
+    StepOutcome o;
+    if constexpr (kExpertCapable) {
+      if (!experts_.empty()) {
+        Expert& x = experts_[k];  // follows the episode whoever drives it
+        o = t.step_with_commands(adapters_[k], a, [&x](const A& h, JointCommand&) { x.observe(h); }, rngs_[k]);
+      } else {
+        o = t.step(adapters_[k], a, rngs_[k]);
+      }
+    } else {
+      o = t.step(adapters_[k], a, rngs_[k]);
+    }
     out.reward(0, e) = static_cast<S>(o.reward);
     out.terminated[k] = o.terminated ? 1 : 0;
     out.truncated[k] = o.truncated ? 1 : 0;
@@ -255,6 +310,7 @@ class SimVecEnv final : public VecEnv<S> {
   std::vector<A> adapters_;
   std::vector<LocomotionTask<A>> tasks_;
   std::vector<Rng> rngs_;
+  std::vector<Expert> experts_;  ///< empty without `expert`
   std::vector<Vector<double>> action_scratch_;  ///< the actions of one environment, per thread
   std::vector<Index> levels_, columns_;
   EnvSpec spec_;

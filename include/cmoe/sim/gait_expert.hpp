@@ -1,0 +1,106 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+
+/// \file
+/// The scripted gait (sim/scripted_gait.hpp) as a teacher for a policy: at any state it
+/// answers with the action a policy would give there, for imitation (DAgger: the learner
+/// drives, the expert labels the states it visits).
+///
+/// A policy's action is one joint target per policy step, tracked by the nominal PD gains;
+/// the gait commands torques at every physics step. The label is the held target whose PD
+/// torque averages the gait's torques along the gait's own next policy step:
+///
+///     a_i = mean_k [ q_i(k) + (tau_i(k) + kd_i qd_i(k)) / kp_i - q0_i ] / action_scale
+///
+/// over the `decimation` physics steps k of a look-ahead, run on a copy of the simulator and
+/// of the gait with the gait in command (PD: kp (q* - q) - kd qd = tau at q(k), qd(k)).
+/// Measured on the training task (`cmoe_reward_probe`, flat runway): episodes of 356 steps at
+/// 0.50 m/s against the gait's own 456 at 0.52 m/s; the torque at the start of the step held
+/// instead gives 239 steps at 0.40 m/s (docs/results.md).
+///
+/// Between labels the expert follows the simulator whoever drives it: observe() runs the
+/// gait's command for every physics step (its clock and its footholds advance) and discards
+/// it. The gait plans its pelvis ahead and does not re-plan; where the pelvis that drives it
+/// is more than `replan_distance` from the plan (a learner that stands, lags or falls), the
+/// expert starts the gait again from the state as it is, so that its labels stay the ones of
+/// a walk that could go on from there. reset() after every episode start.
+
+#include "cmoe/core/types.hpp"
+#include "cmoe/robot/description.hpp"
+#include "cmoe/sim/adapter.hpp"
+#include "cmoe/sim/scripted_gait.hpp"
+
+#include <algorithm>    // clamp
+#include <cmath>        // isfinite
+#include <type_traits>  // is_copy_constructible_v
+
+namespace cmoe {
+
+template <class Sim>
+class GaitExpert {
+  static_assert(is_gait_model_v<Sim>, "GaitExpert: the simulator must be a gait model (see is_gait_model_v)");
+  static_assert(std::is_copy_constructible_v<Sim>, "GaitExpert: the look-ahead runs on a copy of the simulator");
+
+ public:
+  explicit GaitExpert(ScriptedGaitConfig c = terrain_aware_gait(), double replan_distance = 0.1)
+      : gait_(c), replan_(replan_distance) {}
+
+  /// After the simulator's episode start.
+  void reset(const Sim& sim) { gait_.reset(sim); }
+
+  /// Advances the gait through one physics step of the simulator (call it before every physics
+  /// step, like a controller; `scratch` receives the gait's command, which is not applied).
+  void observe(const Sim& sim) {
+    if (scratch_.size() != 12) scratch_ = JointCommand::zeros(12);
+    const Eigen::Vector3d off = gait_.planned_pelvis() - sim.base_pose().position;
+    if (!(off.norm() <= replan_)) {
+      gait_.reset(sim);
+      ++replans_;
+    }
+    gait_.command(sim, scratch_);
+  }
+  /// Times the gait was started again since construction.
+  Index replans() const noexcept { return replans_; }
+
+  /// The label at the simulator's state (12 actions in the adapter's joint order, finite,
+  /// within the robot's action clip): see the file comment. `robot` is the description whose PD gains, default pose, action scale
+  /// and decimation the task uses.
+  void label(const Sim& sim, const RobotDescription& robot, VectorRef<double> action) {
+    CMOE_ASSERT(action.size() == 12 && robot.n_joints() == 12, "GaitExpert::label: 12 joints");
+    look_sim_ = sim;
+    look_gait_ = gait_;
+    if (scratch_.size() != 12) scratch_ = JointCommand::zeros(12);
+    action.setZero();
+    for (Index k = 0; k < robot.decimation; ++k) {
+      look_gait_.command(look_sim_, scratch_);
+      look_sim_.joint_positions(q_);
+      look_sim_.joint_velocities(qd_);
+      for (Index i = 0; i < 12; ++i) {
+        const JointSpec& j = robot.joints[static_cast<std::size_t>(i)];
+        // the gait's own PD part too (zero for its torque commands)
+        const double tau = scratch_.kp(i) * (scratch_.q(i) - q_(i)) + scratch_.kd(i) * (scratch_.qd(i) - qd_(i)) +
+                           scratch_.tau_ff(i);
+        action(i) += q_(i) + (tau + j.kd * qd_(i)) / j.kp - j.default_position;
+      }
+      look_sim_.set_joint_command(scratch_);
+      look_sim_.step();
+    }
+    const double k = 1.0 / (static_cast<double>(robot.decimation) * robot.action_scale);
+    for (Index i = 0; i < 12; ++i) {
+      action(i) = std::isfinite(action(i)) ? std::clamp(action(i) * k, -robot.action_clip, robot.action_clip)
+                                           : 0.0;  // (a state the gait cannot answer)
+    }
+  }
+
+  const ScriptedGait& gait() const noexcept { return gait_; }
+
+ private:
+  ScriptedGait gait_, look_gait_;
+  double replan_ = 0.1;
+  Index replans_ = 0;
+  Sim look_sim_;
+  JointCommand scratch_;
+  Eigen::Matrix<double, 12, 1> q_, qd_;
+};
+
+}  // namespace cmoe
