@@ -7,6 +7,7 @@
 //              [--iterations K] [--steps T] [--threads T] [--seed S] [--out DIR]
 //              [--checkpoint-every K] [--resume CHECKPOINT] [--quiet]
 //              [--init-std X] [--epochs N] [--lr X] [--lr-schedule adaptive|fixed] [--entropy-coef X]
+//              [--fixed-std]
 //              [--policy-latent sample|mean] [--actor-hidden A,B,..] [--critic-hidden A,B,..]
 //              [--only-positive-rewards on|off] [--reward TERM=WEIGHT]...
 //              [--imitation COEF] [--imitation-iterations K] [--expert-share F] [--commands mixed|forward]
@@ -67,6 +68,7 @@ int usage() {
                "         [--iterations K] [--steps T] [--threads T] [--seed S] [--out DIR]\n"
                "         [--checkpoint-every K] [--resume CHECKPOINT] [--quiet]\n"
                "         [--init-std X] [--epochs N] [--lr X] [--lr-schedule adaptive|fixed] [--entropy-coef X]\n"
+               "         [--fixed-std]\n"
                "         [--policy-latent sample|mean] [--actor-hidden A,B,..] [--critic-hidden A,B,..]\n"
                "         [--only-positive-rewards on|off] [--reward TERM=WEIGHT]...\n"
                "         [--imitation COEF] [--imitation-iterations K] [--expert-share F] [--commands mixed|forward]\n");
@@ -128,7 +130,7 @@ int main(int argc, char** argv) {
   double init_std = unset, epochs = unset, lr = unset, imitation = 0, imitation_iterations = unset, expert_share = 0, entropy_coef = unset;
   std::vector<cmoe::Index> actor_hidden, critic_hidden;
   std::vector<std::pair<cmoe::RewardTerm, double>> reward_weights;  // --reward, in order
-  bool quiet = false;
+  bool quiet = false, fixed_std = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto number = [&](double& v) {
@@ -141,6 +143,7 @@ int main(int argc, char** argv) {
     else if (a == "--out" && i + 1 < argc) out = argv[++i];
     else if (a == "--resume" && i + 1 < argc) resume = argv[++i];
     else if (a == "--quiet") quiet = true;
+    else if (a == "--fixed-std") fixed_std = true;
     else if (a == "--only-positive-rewards" && i + 1 < argc) positive = argv[++i];
     else if (a == "--reward" && i + 1 < argc) {
       // TERM=WEIGHT: the weight before the dt scaling, as in the paper's table
@@ -265,6 +268,7 @@ int main(int argc, char** argv) {
   pc.n_epochs = static_cast<cmoe::Index>(epochs);
   if (!std::isnan(lr)) pc.learning_rate = lr;
   if (!std::isnan(entropy_coef)) pc.entropy_coef = entropy_coef;
+  pc.learn_std = !fixed_std;
   if (schedule == "fixed") pc.schedule = cmoe::LrSchedule::Fixed;
   pc.sample_policy_latent = latent == "sample";
   // the imitation weight at the start of iteration i (0-based): linear to 0 at K
@@ -280,7 +284,7 @@ int main(int argc, char** argv) {
                {"steps", pc.n_steps},     {"seed", ec.seed}, {"threads", ec.threads},
                {"init_std", model.config.init_std}, {"actor_hidden", model.config.actor_hidden},
                {"critic_hidden", model.config.critic_hidden}, {"epochs", pc.n_epochs},
-               {"learning_rate", pc.learning_rate}, {"lr_schedule", schedule}, {"entropy_coef", pc.entropy_coef}, {"policy_latent", latent},
+               {"learning_rate", pc.learning_rate}, {"lr_schedule", schedule}, {"entropy_coef", pc.entropy_coef}, {"fixed_std", fixed_std}, {"policy_latent", latent},
                {"only_positive_rewards", only_positive}, {"reward_weights", weights},
                {"imitation", imitation}, {"imitation_iterations", imitation_iterations}, {"expert_share", expert_share},
                {"commands", commands}};

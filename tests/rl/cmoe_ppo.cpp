@@ -204,6 +204,19 @@ TEST_CASE("the update only moves what it should") {
   CHECK(ppo.optimizer().step_count() == 4);
   CHECK(ppo.state_estimator_optimizer().step_count() == 4);
   CHECK(ppo.terrain_estimator_optimizer().step_count() == 4);
+  // learn_std off: the std stays, the rest moves as before
+  ActorCritic<double> m2 = before;
+  cfg.learn_std = false;
+  CmoePpo<double> ppo2(m2, cfg, st.size());
+  ppo2.update(m2, st, c["permutation"].get<std::vector<Index>>(), noise.source());
+  CHECK(m2.std == before.std);
+  CHECK(m.std != before.std);
+  auto now2 = tensors(m2);
+  for (std::size_t i = 0; i < now2.size(); ++i)
+    if (now2[i].name.rfind("actors.", 0) == 0) {
+      INFO("parameter " << now2[i].name);
+      CHECK_FALSE((now2[i].flat() - old[i].flat()).isZero(0.0));
+    }
 }
 
 TEST_CASE("an update drawn from an Rng is reproducible and reports per-expert gate weights") {

@@ -348,7 +348,11 @@ class CmoePpo {
                                       d_mu_, d_sigma_);
         d_entropy_.setConstant(static_cast<S>(-c.entropy_coef / static_cast<double>(B)));
         gaussian_entropy_backward<S>(sigma, d_entropy_, d_sigma_entropy_);
-        grad_.std += d_sigma_ + d_sigma_entropy_;
+        if (c.learn_std) {
+          grad_.std += d_sigma_ + d_sigma_entropy_;
+        } else {
+          grad_.std.setZero();
+        }
         if (imitate) {
           mse_backward<S>(mu, expert_, d_imitation_, static_cast<S>(c.imitation_coef));
           d_mu_ += d_imitation_;

@@ -55,6 +55,9 @@ struct PpoConfig {
   /// Imitation (not in the authors' update): the weight of mse(mu, expert action) over the
   /// minibatch, which needs the storage's expert actions. 0: off.
   double imitation_coef = 0.0;
+  /// Whether the update trains the action std (false: it keeps its value, e.g. a small std
+  /// while imitating an expert that exploration noise would topple).
+  bool learn_std = true;
   double max_grad_norm = 1.0;      ///< global norm of the main step
   bool clipped_value_loss = true;  ///< use_clipped_value_loss
   bool normalize_advantages = true;  ///< over the whole batch (rsl_rl v1)

@@ -488,8 +488,7 @@ class KinematicHarness {
   const HarnessEvents& events() const noexcept { return events_; }
   /// The tipping tilt (rad).
   double tip_angle() const noexcept {
-    return tip_.norm() / std::max(0.3, (kin_p_ + kin_R_ * Eigen::Vector3d(0, 0, c_.com_height)).z() -
-                                             pin_[static_cast<std::size_t>(stance_)].sole_z);
+    return tip_.norm() / pendulum_height();
   }
   /// The tipping displacement of the CoM (world xy, m) and the zero-moment point's distance
   /// outside the support polygon in the last step (zero inside).
@@ -721,6 +720,13 @@ class KinematicHarness {
   }
 
   // (`advance`: once per physics step, the blend's weight moves towards its target)
+  // The tipping pendulum's length: the untipped pose's CoM (the pose the joints give) above
+  // the stance sole, at least 0.3 m.
+  double pendulum_height() const noexcept {
+    return std::max(0.3, (kin_p_ + kin_R_ * Eigen::Vector3d(0, 0, c_.com_height)).z() -
+                             pin_[static_cast<std::size_t>(stance_)].sole_z);
+  }
+
   void place_base(bool advance = false) {
     Eigen::Vector3d pb;
     Eigen::Matrix3d Rb;
@@ -756,10 +762,9 @@ class KinematicHarness {
     }
     kin_p_ = pb;  // the pose the joints alone give (loads and the ZMP read it)
     kin_R_ = Rb;
-    const Pin& s = pin_[static_cast<std::size_t>(stance_)];
     const double n = tip_.norm();
     if (n > 1e-12) {  // about the pivot where the tipping began (it stays while it lasts)
-      const double zc = std::max(0.3, (pb + Rb * Eigen::Vector3d(0, 0, c_.com_height)).z() - s.sole_z);
+      const double zc = pendulum_height();
       const Eigen::Vector3d axis = Eigen::Vector3d(-tip_.y(), tip_.x(), 0.0) / n;  // z x d
       const Eigen::Matrix3d Rt = Eigen::AngleAxisd(n / zc, axis).toRotationMatrix();
       pb = tip_pivot_ + Rt * (pb - tip_pivot_);
@@ -793,8 +798,7 @@ class KinematicHarness {
     // the pendulum's height: the CoM of the pose the joints give (the untipped body), the
     // length place_base turns the tilt with, so that the tilt and its cap do not feed back
     // into the height that scales them
-    const double zc = std::max(0.3, (kin_p_ + kin_R_ * Eigen::Vector3d(0, 0, c_.com_height)).z() -
-                                        pin_[static_cast<std::size_t>(stance_)].sole_z);
+    const double zc = pendulum_height();
     const double w2 = c_.gravity / zc, w = std::sqrt(w2);
     const Eigen::Vector2d fext = ext_force_.head<2>() / mass_;
     // single support: the acceleration the stance leg's joints give the CoM. Double support
