@@ -166,7 +166,7 @@ endif()
 # ---- the reward probe: every controller's reward per step and by term ----
 if(TARGET cmoe_reward_probe)
   add_test(NAME tool_cmoe_reward_probe COMMAND cmoe_reward_probe --episodes 2 --steps 20 --terrain slope --difficulty 0.3)
-  set_tests_properties(tool_cmoe_reward_probe PROPERTIES PASS_REGULAR_EXPRESSION "aware_pd .*tracking_lin_vel")
+  set_tests_properties(tool_cmoe_reward_probe PROPERTIES PASS_REGULAR_EXPRESSION "aware_pd .*expert_noise .*tracking_lin_vel")
   add_test(NAME tool_cmoe_reward_probe_bad_terrain COMMAND cmoe_reward_probe --terrain lava)
   set_tests_properties(tool_cmoe_reward_probe_bad_terrain PROPERTIES WILL_FAIL TRUE)
 endif()

@@ -86,7 +86,7 @@ int main(int argc, char** argv) {
   const RobotDescription robot = g1_description();
   std::printf("# the training task on a %s runway (difficulty %.2f), %g episodes of at most %g steps\n",
               terrain_name.c_str(), difficulty, episodes, max_steps);
-  std::printf("%-10s %9s %12s %12s %9s\n", "controller", "length", "reward/step", "worst step", "speed");
+  std::printf("%-12s %9s %12s %12s %9s\n", "controller", "length", "reward/step", "worst step", "speed");
   const char* names[] = {"zero", "noise", "aware", "aware_pd", "expert", "expert_noise"};
   std::array<Probe, 6> probes{};
   std::array<Index, 6> replans{};
@@ -165,16 +165,16 @@ int main(int argc, char** argv) {
       p.episodes += 1;
     }
     replans[static_cast<std::size_t>(mode)] = expert.replans();
-    std::printf("%-10s %9.1f %12.5f %12.4f %7.3f m/s\n", names[mode], p.steps / p.episodes, p.reward / p.steps, p.worst,
+    std::printf("%-12s %9.1f %12.5f %12.4f %7.3f m/s\n", names[mode], p.steps / p.episodes, p.reward / p.steps, p.worst,
                 p.vx / p.steps);
   }
   std::printf("(the expert started its gait again %ld times in %g episodes)\n", static_cast<long>(replans[4]), episodes);
   std::printf("\nper step, by term:\n%-24s", "term");
-  for (const char* n : names) std::printf(" %10s", n);
+  for (const char* n : names) std::printf(" %12s", n);
   std::printf("\n");
   for (int k = 0; k < kRewardTermCount; ++k) {
     std::printf("%-24s", to_string(static_cast<RewardTerm>(k)));
-    for (const Probe& p : probes) std::printf(" %+10.5f", p.terms[static_cast<std::size_t>(k)] / p.steps);
+    for (const Probe& p : probes) std::printf(" %+12.5f", p.terms[static_cast<std::size_t>(k)] / p.steps);
     std::printf("\n");
   }
   return 0;
