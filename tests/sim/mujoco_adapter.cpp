@@ -272,6 +272,11 @@ TEST_CASE("MuJoCo adapter: a vectorised environment on one shared model steps, r
   MujocoAdapterConfig mbad;
   mbad.model.friction = -1;
   CHECK_FALSE(make_mujoco_vec_env<float>(c, mbad));
+  SimVecEnvConfig taught = c;  // the gait expert needs a copyable simulator
+  taught.expert = true;
+  auto refused = make_mujoco_vec_env<float>(taught);
+  REQUIRE_FALSE(refused);
+  CHECK(refused.error().message().find("expert") != std::string::npos);
 }
 
 TEST_CASE("MuJoCo adapter: the benchmark runs in MuJoCo robot by robot against the harness's") {

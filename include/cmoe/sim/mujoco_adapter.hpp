@@ -562,6 +562,9 @@ Result<std::unique_ptr<SimVecEnv<S, MujocoAdapter>>> make_mujoco_vec_env(const S
                                                                          const MujocoAdapterConfig& m = {}) {
   if (Status s = validate(c); !s) return s.error();
   if (Status s = validate(m); !s) return s.error();
+  if (c.expert)  // (the expert's look-ahead runs on copies of the simulator)
+    return make_error(ErrorCode::InvalidArgument, "expert", "false on MuJoCo", "true",
+                      "the gait expert needs a copyable simulator: the kinematic harness");
   // the model on a small field first: whatever MuJoCo refuses is refused here, as an error
   if (Result<std::shared_ptr<const MujocoModel>> probe = MujocoModel::create(
           std::make_shared<const Heightfield>(make_heightfield(8, 8, c.tile.horizontal_scale)), m);

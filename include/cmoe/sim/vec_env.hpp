@@ -62,12 +62,13 @@ inline Status validate(const SimVecEnvConfig& c) {
   return {};
 }
 
-/// The vectorised locomotion environment on adapter `A` (the kinematic harness by default).
-/// `make_adapter(terrain)` builds one adapter on the shared terrain.
 namespace detail {
 struct NoExpert {};
 }  // namespace detail
 
+/// The vectorised locomotion environment on adapter `A` (the kinematic harness by default).
+/// `make_adapter(terrain)` builds one adapter on the shared terrain. `expert` needs an adapter
+/// that is a gait model, copyable and default-constructible (asserted).
 template <class S, class A = KinematicHarness>
 class SimVecEnv final : public VecEnv<S> {
   static constexpr bool kExpertCapable =
