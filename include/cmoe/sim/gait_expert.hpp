@@ -14,9 +14,9 @@
 ///
 /// over the `decimation` physics steps k of a look-ahead, run on a copy of the simulator and
 /// of the gait with the gait in command (PD: kp (q* - q) - kd qd = tau at q(k), qd(k)).
-/// Measured on the training task (`cmoe_reward_probe`, flat runway): episodes of 356 steps at
-/// 0.50 m/s against the gait's own 456 at 0.52 m/s; the torque at the start of the step held
-/// instead gives 239 steps at 0.40 m/s (docs/results.md).
+/// Measured on the training task (`cmoe_reward_probe`, flat runway): the labels as actions
+/// walk episodes of 404 steps at 0.49 m/s against the gait's own 456 at 0.52 m/s; the torque
+/// at the start of the step held instead gives 239 steps at 0.40 m/s (docs/results.md).
 ///
 /// Between labels the expert follows the simulator whoever drives it: observe() runs the
 /// gait's command for every physics step (its clock and its footholds advance) and discards
