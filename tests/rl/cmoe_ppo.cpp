@@ -95,6 +95,16 @@ double worst_parameter_error(const ActorCritic<S>& m, const Json& ref) {
   return worst;
 }
 
+/// Runs a fixture case's update on `m` (its storage, config, permutation and noise).
+template <class S>
+PpoUpdateStats run_fixture_update(ActorCritic<S>& m, const Json& c) {
+  const RolloutStorage<S> st = storage_from(m, c);
+  auto ppo = make_cmoe_ppo(m, config_from(c), c["n_envs"].get<Index>());
+  REQUIRE(ppo.ok());
+  const FixtureNoise<S> noise(c["noise"]);
+  return ppo.value().update(m, st, c["permutation"].get<std::vector<Index>>(), noise.source());
+}
+
 }  // namespace
 
 TEST_CASE("one CMoE PPO update equals the PyTorch twin's, every variant (double)") {
@@ -102,13 +112,7 @@ TEST_CASE("one CMoE PPO update equals the PyTorch twin's, every variant (double)
     INFO("variant " << std::string(variant));
     const Json& c = golden("ppo.json")["update"][variant];
     ActorCritic<double> m = fixture_model_double(c["config"]);
-    const RolloutStorage<double> st = storage_from(m, c);
-    const PpoConfig cfg = config_from(c);
-    auto ppo = make_cmoe_ppo(m, cfg, c["n_envs"].get<Index>());
-    REQUIRE(ppo.ok());
-    const FixtureNoise<double> noise(c["noise"]);
-    const PpoUpdateStats s =
-        ppo.value().update(m, st, c["permutation"].get<std::vector<Index>>(), noise.source());
+    const PpoUpdateStats s = run_fixture_update(m, c);
     REQUIRE(s.status.ok());
     CHECK(s.n_steps == 4);
     CHECK(s.n_skipped == 0);
@@ -134,15 +138,9 @@ TEST_CASE("an update with the imitation loss equals the PyTorch twin's (double)"
   for (const char* variant : {"cmoe", "base"}) {
     INFO("variant " << std::string(variant));
     const Json& c = golden("ppo.json")["update_imitation"][variant];
+    REQUIRE(config_from(c).imitation_coef == 0.5);
     ActorCritic<double> m = fixture_model_double(c["config"]);
-    const RolloutStorage<double> st = storage_from(m, c);
-    const PpoConfig cfg = config_from(c);
-    REQUIRE(cfg.imitation_coef == 0.5);
-    auto ppo = make_cmoe_ppo(m, cfg, c["n_envs"].get<Index>());
-    REQUIRE(ppo.ok());
-    const FixtureNoise<double> noise(c["noise"]);
-    const PpoUpdateStats s =
-        ppo.value().update(m, st, c["permutation"].get<std::vector<Index>>(), noise.source());
+    const PpoUpdateStats s = run_fixture_update(m, c);
     REQUIRE(s.status.ok());
     const Json& rec = c["records"];
     CHECK(mean_of(rec, "imitation") > 0.1);
@@ -170,10 +168,7 @@ TEST_CASE("an update with the imitation loss equals the PyTorch twin's (double)"
 TEST_CASE("one CMoE PPO update equals the PyTorch twin's within 1e-4 in float") {
   const Json& c = golden("ppo.json")["update"]["cmoe"];
   ActorCritic<float> m = fixture_model(c["config"]);
-  const RolloutStorage<float> st = storage_from(m, c);
-  CmoePpo<float> ppo(m, config_from(c), st.size());
-  const FixtureNoise<float> noise(c["noise"]);
-  const PpoUpdateStats s = ppo.update(m, st, c["permutation"].get<std::vector<Index>>(), noise.source());
+  const PpoUpdateStats s = run_fixture_update(m, c);
   REQUIRE(s.status.ok());
   const double err = worst_parameter_error(m, c["parameters"]);
   MESSAGE("cmoe: worst parameter error after the update (float) " << err);
