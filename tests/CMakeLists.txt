@@ -167,8 +167,12 @@ endif()
 if(TARGET cmoe_reward_probe)
   add_test(NAME tool_cmoe_reward_probe COMMAND cmoe_reward_probe --episodes 2 --steps 20 --terrain slope --difficulty 0.3)
   set_tests_properties(tool_cmoe_reward_probe PROPERTIES PASS_REGULAR_EXPRESSION "aware_pd .*expert_noise .*tracking_lin_vel")
+  add_test(NAME tool_cmoe_reward_probe_no_disturbances
+           COMMAND cmoe_reward_probe --episodes 1 --steps 5 --disturbances off)
+  set_tests_properties(tool_cmoe_reward_probe_no_disturbances PROPERTIES PASS_REGULAR_EXPRESSION "no disturbances\n.*expert_noise")
   add_test(NAME tool_cmoe_reward_probe_bad_terrain COMMAND cmoe_reward_probe --terrain lava)
-  set_tests_properties(tool_cmoe_reward_probe_bad_terrain PROPERTIES WILL_FAIL TRUE)
+  add_test(NAME tool_cmoe_reward_probe_bad_disturbances COMMAND cmoe_reward_probe --disturbances maybe)
+  set_tests_properties(tool_cmoe_reward_probe_bad_terrain tool_cmoe_reward_probe_bad_disturbances PROPERTIES WILL_FAIL TRUE)
 endif()
 
 # ---- the analysis tool: an untrained mixture's gates recorded, the metrics, the plots ----
@@ -221,13 +225,15 @@ if(TARGET cmoe_train)
   add_test(NAME tool_cmoe_train_bad_reward COMMAND cmoe_train --reward action_rat=-0.01 --out ${_train}/d)
   add_test(NAME tool_cmoe_train_share_without_imitation COMMAND cmoe_train --expert-share 0.5 --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_share COMMAND cmoe_train --imitation 1 --expert-share 2 --out ${_train}/d)
+  add_test(NAME tool_cmoe_train_bad_disturbances COMMAND cmoe_train --disturbances maybe --out ${_train}/d)
   set_tests_properties(tool_cmoe_train_bad_widths tool_cmoe_train_bad_switch tool_cmoe_train_bad_std
                        tool_cmoe_train_bad_reward tool_cmoe_train_share_without_imitation tool_cmoe_train_bad_share
-                       PROPERTIES WILL_FAIL TRUE)
+                       tool_cmoe_train_bad_disturbances PROPERTIES WILL_FAIL TRUE)
   # imitation of the scripted gait: the log's weight falls to 0 at --imitation-iterations
   add_test(NAME tool_cmoe_train_imitation
            COMMAND cmoe_train --iterations 2 --envs 8 --steps 4 --imitation 2 --imitation-iterations 2
-                   --expert-share 0.5 --init-std 0.05 --entropy-coef 0 --commands forward --out ${_train}/f)
+                   --expert-share 0.5 --init-std 0.05 --entropy-coef 0 --commands forward --disturbances off
+                   --out ${_train}/f)
   add_test(NAME tool_cmoe_train_imitation_log COMMAND ${CMAKE_COMMAND} -E cat ${_train}/f/log.csv)
   set_tests_properties(tool_cmoe_train_imitation PROPERTIES FIXTURES_SETUP train_f)
   set_tests_properties(tool_cmoe_train_imitation_log PROPERTIES FIXTURES_REQUIRED train_f

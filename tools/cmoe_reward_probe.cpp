@@ -16,7 +16,10 @@
 // forward speed, then each reward term's mean per step.
 //
 //   cmoe_reward_probe [--episodes N] [--steps T] [--std S] [--seed S] [--terrain flat|...]
-//                     [--difficulty D]
+//                     [--difficulty D] [--disturbances on|off]
+//
+// --disturbances off leaves out the random forces on the base and the pushes (cmoe_train's
+// flag of the same name).
 
 #include "cmoe/sim/gait_expert.hpp"
 #include "cmoe/sim/kinematic_harness.hpp"
@@ -41,7 +44,8 @@ struct Probe {
 
 int usage() {
   std::fprintf(stderr,
-               "usage: cmoe_reward_probe [--episodes N] [--steps T] [--std S] [--seed S] [--terrain NAME] [--difficulty D]\n");
+               "usage: cmoe_reward_probe [--episodes N] [--steps T] [--std S] [--seed S] [--terrain NAME] [--difficulty D]\n"
+               "         [--disturbances on|off]\n");
   return 2;
 }
 
@@ -50,7 +54,7 @@ int usage() {
 int main(int argc, char** argv) {
   using namespace cmoe;
   double episodes = 64, max_steps = 500, std_dev = 0.5, seed = 3, difficulty = 0.0;
-  std::string terrain_name = "flat";
+  std::string terrain_name = "flat", disturbances = "on";
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto number = [&](double& v) {
@@ -59,6 +63,7 @@ int main(int argc, char** argv) {
       return true;
     };
     if (a == "--terrain" && i + 1 < argc) terrain_name = argv[++i];
+    else if (a == "--disturbances" && i + 1 < argc) disturbances = argv[++i];
     else if (a == "--episodes" && number(episodes)) {}
     else if (a == "--steps" && number(max_steps)) {}
     else if (a == "--std" && number(std_dev)) {}
@@ -77,15 +82,22 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (!(episodes >= 1 && episodes <= 1e6 && max_steps >= 1 && max_steps <= 1e6 && std_dev >= 0 && std_dev <= 10 &&
-        difficulty >= 0 && difficulty <= 1 && seed >= 0)) {
-    std::fprintf(stderr, "--episodes, --steps: >= 1; --std in [0, 10]; --difficulty in [0, 1]; --seed >= 0\n");
+        difficulty >= 0 && difficulty <= 1 && seed >= 0) ||
+      (disturbances != "on" && disturbances != "off")) {
+    std::fprintf(stderr, "--episodes, --steps: >= 1; --std in [0, 10]; --difficulty in [0, 1]; --seed >= 0;"
+                         " --disturbances: on or off\n");
     return 2;
   }
   Rng terrain_rng(static_cast<std::uint64_t>(seed));
   auto field = std::make_shared<Heightfield>(make_runway(terrain, difficulty, terrain_rng).field);
   const RobotDescription robot = g1_description();
-  std::printf("# the training task on a %s runway (difficulty %.2f), %g episodes of at most %g steps\n",
-              terrain_name.c_str(), difficulty, episodes, max_steps);
+  TaskConfig tc;
+  if (disturbances == "off") {
+    tc.randomization.disturbance_interval = 0;
+    tc.randomization.push_interval_seconds = 0;
+  }
+  std::printf("# the training task on a %s runway (difficulty %.2f), %g episodes of at most %g steps%s\n",
+              terrain_name.c_str(), difficulty, episodes, max_steps, disturbances == "off" ? ", no disturbances" : "");
   std::printf("%-12s %9s %12s %12s %9s\n", "controller", "length", "reward/step", "worst step", "speed");
   const char* names[] = {"zero", "noise", "aware", "aware_pd", "expert", "expert_noise"};
   std::array<Probe, 6> probes{};
@@ -96,7 +108,7 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "%s\n", s.message().c_str());
       return 1;
     }
-    LocomotionTask<KinematicHarness> task(TaskConfig{}, robot);
+    LocomotionTask<KinematicHarness> task(tc, robot);
     if (Status s = task.bind(sim); !s) {
       std::fprintf(stderr, "%s\n", s.message().c_str());
       return 1;

@@ -11,6 +11,7 @@
 //              [--policy-latent sample|mean] [--actor-hidden A,B,..] [--critic-hidden A,B,..]
 //              [--only-positive-rewards on|off] [--reward TERM=WEIGHT]...
 //              [--imitation COEF] [--imitation-iterations K] [--expert-share F] [--commands mixed|forward]
+//              [--disturbances on|off]
 //
 // --size small (the default) is the configuration for a 2-core machine (see small_config);
 // --size official is the authors' sizes and settings. The flags after --quiet override either.
@@ -23,7 +24,9 @@
 // gait's labels plus the policy's noise, so that the states visited stay near a walk. Not in the
 // paper: the harness's own shortcut to walking on 2 cores (docs/results.md). --commands
 // forward draws only the hard commands (straight ahead, 0.3-1 m/s), which the gait's walk
-// ahead matches.
+// ahead matches. --disturbances off trains without the random forces on the base and the
+// pushes (the rest of the randomisation stays): the scripted gait has no balance feedback, and
+// under them its labels topple the robot (docs/results.md); the benchmark runs without them.
 //
 // Writes DIR/log.csv (one row per iteration: the reward, the terrain level and the update's
 // losses, for tools/plot_analysis.py --training), DIR/checkpoint.cmoe every K iterations and at
@@ -71,7 +74,8 @@ int usage() {
                "         [--fixed-std]\n"
                "         [--policy-latent sample|mean] [--actor-hidden A,B,..] [--critic-hidden A,B,..]\n"
                "         [--only-positive-rewards on|off] [--reward TERM=WEIGHT]...\n"
-               "         [--imitation COEF] [--imitation-iterations K] [--expert-share F] [--commands mixed|forward]\n");
+               "         [--imitation COEF] [--imitation-iterations K] [--expert-share F] [--commands mixed|forward]\n"
+               "         [--disturbances on|off]\n");
   return 2;
 }
 
@@ -124,7 +128,7 @@ std::string duration(double s) {
 
 int main(int argc, char** argv) {
   std::string variant_name = "cmoe", size = "small", out = "train", resume;
-  std::string schedule = "adaptive", latent, positive, commands = "mixed";
+  std::string schedule = "adaptive", latent, positive, commands = "mixed", disturbances = "on";
   double envs = 256, iterations = 500, steps = 24, threads = 2, seed = 1, every = 25;
   const double unset = std::numeric_limits<double>::quiet_NaN();
   double init_std = unset, epochs = unset, lr = unset, imitation = 0, imitation_iterations = unset, expert_share = 0, entropy_coef = unset;
@@ -162,6 +166,7 @@ int main(int argc, char** argv) {
     }
     else if (a == "--lr-schedule" && i + 1 < argc) schedule = argv[++i];
     else if (a == "--commands" && i + 1 < argc) commands = argv[++i];
+    else if (a == "--disturbances" && i + 1 < argc) disturbances = argv[++i];
     else if (a == "--imitation" && number(imitation)) {}
     else if (a == "--expert-share" && number(expert_share)) {}
     else if (a == "--entropy-coef" && number(entropy_coef)) {}
@@ -218,9 +223,10 @@ int main(int argc, char** argv) {
   }
   if (std::isnan(imitation_iterations)) imitation_iterations = iterations;
   if (!(imitation >= 0 && imitation <= 1e6) || !(imitation_iterations >= 1) || !(expert_share >= 0 && expert_share <= 1) ||
-      (expert_share > 0 && !(imitation > 0)) || (commands != "mixed" && commands != "forward")) {
+      (expert_share > 0 && !(imitation > 0)) || (commands != "mixed" && commands != "forward") ||
+      (disturbances != "on" && disturbances != "off")) {
     std::fprintf(stderr, "--imitation: in [0, 1e6]; --imitation-iterations: at least 1; --expert-share: in [0, 1], with --imitation;"
-                         " --commands: mixed or forward\n");
+                         " --commands: mixed or forward; --disturbances: on or off\n");
     return 2;
   }
   const bool only_positive = positive == "on";
@@ -252,6 +258,10 @@ int main(int argc, char** argv) {
   ec.seed = static_cast<std::uint64_t>(seed);
   ec.task.rewards.only_positive = only_positive;
   if (commands == "forward") ec.task.commands.easy_fraction = 0.0;
+  if (disturbances == "off") {
+    ec.task.randomization.disturbance_interval = 0;
+    ec.task.randomization.push_interval_seconds = 0;
+  }
   ec.expert = imitation > 0;
   nlohmann::json weights = nlohmann::json::object();
   for (const auto& [t, w] : reward_weights) {
@@ -287,7 +297,7 @@ int main(int argc, char** argv) {
                {"learning_rate", pc.learning_rate}, {"lr_schedule", schedule}, {"entropy_coef", pc.entropy_coef}, {"fixed_std", fixed_std}, {"policy_latent", latent},
                {"only_positive_rewards", only_positive}, {"reward_weights", weights},
                {"imitation", imitation}, {"imitation_iterations", imitation_iterations}, {"expert_share", expert_share},
-               {"commands", commands}};
+               {"commands", commands}, {"disturbances", disturbances}};
   if (!resume.empty()) {
     if (cmoe::Status s = cmoe::io::restore_checkpoint(resume, runner.value().ppo(), state); !s) {
       std::fprintf(stderr, "%s\n", s.message().c_str());

@@ -6,5 +6,6 @@
 
 #include "cmoe/core/config.hpp"
 #include "cmoe/core/rng.hpp"
+#include "cmoe/core/sincos.hpp"
 #include "cmoe/core/status.hpp"
 #include "cmoe/core/types.hpp"

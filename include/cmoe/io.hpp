@@ -6,6 +6,7 @@
 /// includes nlohmann/json.
 
 #include "cmoe/io/benchmark_formats.hpp"
+#include "cmoe/io/checkpoint_formats.hpp"
 #include "cmoe/io/deploy_formats.hpp"
 #include "cmoe/io/document.hpp"
 #include "cmoe/io/fields.hpp"

@@ -3,7 +3,7 @@
 
 /// \file
 /// nn/: layers, activations, softmax, L2 normalisation, the diagonal Gaussian, Adam, gradient
-/// clipping, the empirical normaliser and the tensor views they share.
+/// clipping, the empirical normaliser, the tensor views they share and the bf16 / int8 kernels.
 
 #include "cmoe/core.hpp"
 #include "cmoe/nn/activation.hpp"
@@ -16,4 +16,5 @@
 #include "cmoe/nn/normalize.hpp"
 #include "cmoe/nn/normalizer.hpp"
 #include "cmoe/nn/parameters.hpp"
+#include "cmoe/nn/reduced_precision.hpp"
 #include "cmoe/nn/softmax.hpp"
