@@ -145,6 +145,11 @@ if(TARGET cmoe_benchmark)
   add_test(NAME tool_cmoe_benchmark
            COMMAND cmoe_benchmark --controller zero --robots 8 --seconds 2 --terrains gap,hurdle
                    --json ${CMOE_TEST_TMP_DIR}/benchmark.json)
+  # the shipped policy (models/) still loads and runs: the demo's first step
+  add_test(NAME tool_cmoe_benchmark_shipped_model
+           COMMAND cmoe_benchmark ${PROJECT_SOURCE_DIR}/models/cmoe_small_harness.cmoe --robots 2 --seconds 1
+                   --terrains flat,gap)
+  set_tests_properties(tool_cmoe_benchmark_shipped_model PROPERTIES PASS_REGULAR_EXPRESSION "cmoe_small_harness.cmoe in the kinematic harness.*\ngap ")
   add_test(NAME tool_cmoe_benchmark_bad_terrain
            COMMAND cmoe_benchmark --controller zero --terrains lava)
   set_tests_properties(tool_cmoe_benchmark_bad_terrain PROPERTIES WILL_FAIL TRUE)
