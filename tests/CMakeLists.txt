@@ -106,7 +106,11 @@ doctest_discover_tests(cmoe_tests)
 # machine runs them, SSE2; and the plain loops), where the unit tests above run the one the
 # build targets (-march=native: the widest the machine has) ----
 if(CMOE_ISA_TESTS AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
-  set(_cmoe_rp_isas sse2 portable)
+  # SSE2 is the baseline: without -march=native the unit tests above already run its kernel
+  set(_cmoe_rp_isas portable)
+  if(CMOE_NATIVE)
+    list(APPEND _cmoe_rp_isas sse2)
+  endif()
   include(CheckCXXSourceRuns)
   set(CMAKE_REQUIRED_FLAGS "-mavx2 -mfma")
   check_cxx_source_runs("#include <immintrin.h>
@@ -136,7 +140,9 @@ if(CMOE_ISA_TESTS AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
   if(CMOE_MACHINE_RUNS_AVX512)
     target_compile_options(cmoe_tests_rp_avx512 PRIVATE -mavx512f -mavx512dq -mavx2 -mfma)
   endif()
-  target_compile_options(cmoe_tests_rp_sse2 PRIVATE -mno-avx512f -mno-avx2 -mno-fma -mno-avx)
+  if(CMOE_NATIVE)
+    target_compile_options(cmoe_tests_rp_sse2 PRIVATE -mno-avx512f -mno-avx2 -mno-fma -mno-avx)
+  endif()
   target_compile_definitions(cmoe_tests_rp_portable PRIVATE CMOE_REDUCED_PRECISION_PORTABLE)
 endif()
 

@@ -6,7 +6,8 @@
 #      (the packaging and Python-tool tests, which exercise no C++ of their own, and the MuJoCo
 #      adapter's tests, run in 1 only;
 #      the check that every public header compiles on its own runs in 2 only, where clang
-#      parses the headers in about half g++'s time)
+#      parses the headers in about half g++'s time; the reduced-precision kernels of the other
+#      instruction sets run in 1 only, 2 runs the baseline's in the unit tests)
 # Both build for the baseline instruction set (CMOE_NATIVE=OFF: Eigen's AVX-512 code takes a
 # quarter longer to compile) and run the reduced-precision kernels for every instruction set
 # the machine runs as their own executables.
@@ -36,7 +37,8 @@ if [ "$quick" -eq 0 ]; then
   cmake -S . -B build/asan -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-gline-tables-only -O1" \
     -DCMAKE_CXX_COMPILER=clang++ -DCMOE_SANITIZE=address,undefined -DCMOE_WERROR=ON \
     -DCMOE_BUILD_BENCH=OFF -DCMOE_BUILD_EXAMPLES=OFF -DCMOE_BUILD_TOOLS=OFF \
-    -DCMOE_HEADER_CHECK=ON -DCMOE_EXTERNAL_TESTS=OFF -DCMOE_WITH_MUJOCO=OFF -DCMOE_NATIVE=OFF >/dev/null
+    -DCMOE_HEADER_CHECK=ON -DCMOE_EXTERNAL_TESTS=OFF -DCMOE_WITH_MUJOCO=OFF -DCMOE_NATIVE=OFF \
+    -DCMOE_ISA_TESTS=OFF >/dev/null
   cmake --build build/asan -j"$jobs"
   (cd build/asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
     ctest -j"$jobs" --output-on-failure)
