@@ -12,7 +12,11 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 robots=100
-[ "${1:-}" = "--robots" ] && robots=$2
+case "$#:${1:-}" in
+  0:) ;;
+  2:--robots) robots=$2 ;;
+  *) echo "usage: bash tools/run_demo.sh [--robots N]" >&2; exit 2 ;;
+esac
 
 bash tools/setup_deps.sh build
 jobs=$(nproc 2>/dev/null || echo 2)
