@@ -14,9 +14,12 @@ foreach(f IN LISTS CMOE_TEST_SOURCES)
   endif()
 endforeach()
 
+# the doctest main, compiled once for every executable that runs doctest's own main
+add_library(cmoe_test_main OBJECT main.cpp)
+target_link_libraries(cmoe_test_main PRIVATE cmoe_dev_options doctest::doctest)
+
 # ---- the unit tests: one file per public header, mirroring include/cmoe/ ----
 add_executable(cmoe_tests
-  main.cpp
   support/alloc_counter.cpp
   support/network_fixture.cpp
   analysis/gate_recording.cpp
@@ -73,7 +76,7 @@ add_executable(cmoe_tests
   terrain/heightfield.cpp
   terrain/image.cpp
   tools/cmoe_run.cpp)
-target_link_libraries(cmoe_tests PRIVATE cmoe::cmoe cmoe_dev_options doctest::doctest)
+target_link_libraries(cmoe_tests PRIVATE cmoe_test_main cmoe::cmoe cmoe_dev_options doctest::doctest)
 target_compile_definitions(cmoe_tests PRIVATE
   CMOE_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden"
   CMOE_TEST_TMP_DIR="${CMOE_TEST_TMP_DIR}"
@@ -128,21 +131,16 @@ if(CMOE_ISA_TESTS AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
   if(CMOE_MACHINE_RUNS_AVX512)
     list(APPEND _cmoe_rp_isas avx512)
   endif()
+  set(_cmoe_rp_flags_sse2 -mno-avx512f -mno-avx2 -mno-fma -mno-avx)
+  set(_cmoe_rp_flags_avx2 -mavx2 -mfma -mno-avx512f)
+  set(_cmoe_rp_flags_avx512 -mavx512f -mavx512dq -mavx2 -mfma)
   foreach(isa IN LISTS _cmoe_rp_isas)
-    add_executable(cmoe_tests_rp_${isa} main.cpp nn/reduced_precision.cpp)
-    target_link_libraries(cmoe_tests_rp_${isa} PRIVATE cmoe::cmoe cmoe_dev_options doctest::doctest)
+    add_executable(cmoe_tests_rp_${isa} nn/reduced_precision.cpp)
+    target_link_libraries(cmoe_tests_rp_${isa} PRIVATE cmoe_test_main cmoe::cmoe cmoe_dev_options doctest::doctest)
     target_compile_definitions(cmoe_tests_rp_${isa} PRIVATE CMOE_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden")
+    target_compile_options(cmoe_tests_rp_${isa} PRIVATE ${_cmoe_rp_flags_${isa}})
     add_test(NAME reduced_precision_${isa} COMMAND cmoe_tests_rp_${isa})
   endforeach()
-  if(CMOE_MACHINE_RUNS_AVX2)
-    target_compile_options(cmoe_tests_rp_avx2 PRIVATE -mavx2 -mfma -mno-avx512f)
-  endif()
-  if(CMOE_MACHINE_RUNS_AVX512)
-    target_compile_options(cmoe_tests_rp_avx512 PRIVATE -mavx512f -mavx512dq -mavx2 -mfma)
-  endif()
-  if(CMOE_NATIVE)
-    target_compile_options(cmoe_tests_rp_sse2 PRIVATE -mno-avx512f -mno-avx2 -mno-fma -mno-avx)
-  endif()
   target_compile_definitions(cmoe_tests_rp_portable PRIVATE CMOE_REDUCED_PRECISION_PORTABLE)
 endif()
 
@@ -272,8 +270,8 @@ endif()
 
 # ---- the MuJoCo adapter: the contract checks, kinematics, heightfield, parity with the harness ----
 if(CMOE_HAS_MUJOCO)
-  add_executable(cmoe_tests_mujoco main.cpp sim/mujoco_adapter.cpp)
-  target_link_libraries(cmoe_tests_mujoco PRIVATE cmoe::cmoe cmoe_dev_options doctest::doctest mujoco::mujoco)
+  add_executable(cmoe_tests_mujoco sim/mujoco_adapter.cpp)
+  target_link_libraries(cmoe_tests_mujoco PRIVATE cmoe_test_main cmoe::cmoe cmoe_dev_options doctest::doctest mujoco::mujoco)
   doctest_discover_tests(cmoe_tests_mujoco)
 endif()
 

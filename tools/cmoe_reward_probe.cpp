@@ -92,10 +92,7 @@ int main(int argc, char** argv) {
   auto field = std::make_shared<Heightfield>(make_runway(terrain, difficulty, terrain_rng).field);
   const RobotDescription robot = g1_description();
   TaskConfig tc;
-  if (disturbances == "off") {
-    tc.randomization.disturbance_interval = 0;
-    tc.randomization.push_interval_seconds = 0;
-  }
+  if (disturbances == "off") tc.randomization.disable_disturbances();
   std::printf("# the training task on a %s runway (difficulty %.2f), %g episodes of at most %g steps%s\n",
               terrain_name.c_str(), difficulty, episodes, max_steps, disturbances == "off" ? ", no disturbances" : "");
   std::printf("%-12s %9s %12s %12s %9s\n", "controller", "length", "reward/step", "worst step", "speed");

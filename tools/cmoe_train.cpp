@@ -258,10 +258,7 @@ int main(int argc, char** argv) {
   ec.seed = static_cast<std::uint64_t>(seed);
   ec.task.rewards.only_positive = only_positive;
   if (commands == "forward") ec.task.commands.easy_fraction = 0.0;
-  if (disturbances == "off") {
-    ec.task.randomization.disturbance_interval = 0;
-    ec.task.randomization.push_interval_seconds = 0;
-  }
+  if (disturbances == "off") ec.task.randomization.disable_disturbances();
   ec.expert = imitation > 0;
   nlohmann::json weights = nlohmann::json::object();
   for (const auto& [t, w] : reward_weights) {

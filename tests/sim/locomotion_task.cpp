@@ -288,8 +288,7 @@ TEST_CASE("task configs out of range are refused") {
 TEST_CASE("domain randomisation draws the payload and the gains per episode") {
   TaskConfig c = test::quiet_task_config();
   c.randomization.enabled = true;
-  c.randomization.push_interval_seconds = 0;
-  c.randomization.disturbance_interval = 0;
+  c.randomization.disable_disturbances();
   KinematicHarness sim;
   LocomotionTask<KinematicHarness> task(c, g1_description());
   REQUIRE(task.bind(sim).ok());
@@ -306,6 +305,40 @@ TEST_CASE("domain randomisation draws the payload and the gains per episode") {
   c.randomization.payload_min = 3;
   c.randomization.payload_max = 1;
   CHECK_FALSE(validate(c).ok());
+}
+
+TEST_CASE("the disturbance force is redrawn every interval, and disable_disturbances() turns it and the pushes off") {
+  TaskConfig c = test::quiet_task_config();
+  c.randomization.enabled = true;
+  REQUIRE(c.randomization.has_disturbances());
+  Setup on(c);
+  const Vector<double> a = Vector<double>::Zero(12);
+  Eigen::Vector3d prev = Eigen::Vector3d::Constant(1e9);
+  int draws = 0;
+  for (int k = 0; k < 24; ++k) {
+    on.task.step(on.sim, a, on.rng);
+    const Eigen::Vector3d f = on.task.disturbance();
+    CHECK(std::abs(f.x()) <= 30.0);
+    CHECK(std::abs(f.y()) <= 30.0);
+    CHECK(f.z() == 0.0);
+    // the critic sees the force as it acts
+    const Vector<float> cr = on.critic();
+    for (int i = 0; i < 3; ++i) CHECK(cr(48 + i) == doctest::Approx(f(i)).epsilon(1e-5));
+    if (f != prev) ++draws;
+    prev = f;
+  }
+  CHECK(draws == 3);  // 24 policy steps, a new force every 8
+  CHECK(prev.head<2>().norm() > 0.0);
+
+  c.randomization.disable_disturbances();
+  CHECK_FALSE(c.randomization.has_disturbances());
+  CHECK(c.randomization.enabled);  // the rest of the randomisation stays on
+  Setup off(c);
+  for (int k = 0; k < 24; ++k) {
+    off.task.step(off.sim, a, off.rng);
+    CHECK(off.task.disturbance().isZero());
+    CHECK(off.critic().segment(48, 3).isZero());
+  }
 }
 
 namespace {

@@ -77,6 +77,14 @@ struct RandomizationConfig {
   double initial_q_scale_min = 0.5, initial_q_scale_max = 1.5;  ///< q0 x U(min, max) at reset
   /// Payload U(min, max) kg per episode, for adapters with `set_payload(double)` (the harness).
   double payload_min = -1.0, payload_max = 2.0;
+
+  /// No random forces on the base and no pushes; the rest of the randomisation as it is
+  /// (`--disturbances off` of cmoe_train and cmoe_reward_probe).
+  void disable_disturbances() noexcept {
+    disturbance_interval = 0;
+    push_interval_seconds = 0;
+  }
+  bool has_disturbances() const noexcept { return disturbance_interval > 0 || push_interval_seconds > 0; }
 };
 
 namespace detail {
