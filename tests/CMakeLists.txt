@@ -235,13 +235,18 @@ if(TARGET cmoe_train)
   add_test(NAME tool_cmoe_train_share_without_imitation COMMAND cmoe_train --expert-share 0.5 --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_share COMMAND cmoe_train --imitation 1 --expert-share 2 --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_disturbances COMMAND cmoe_train --disturbances maybe --out ${_train}/d)
+  add_test(NAME tool_cmoe_train_bad_mix COMMAND cmoe_train --imitation 1 --expert-share 1 --expert-mix states --out ${_train}/d)
+  add_test(NAME tool_cmoe_train_bad_expert_iterations COMMAND cmoe_train --imitation 1 --expert-iterations 0 --out ${_train}/d)
   set_tests_properties(tool_cmoe_train_bad_widths tool_cmoe_train_bad_switch tool_cmoe_train_bad_std
                        tool_cmoe_train_bad_reward tool_cmoe_train_share_without_imitation tool_cmoe_train_bad_share
-                       tool_cmoe_train_bad_disturbances PROPERTIES WILL_FAIL TRUE)
-  # imitation of the scripted gait: the log's weight falls to 0 at --imitation-iterations
+                       tool_cmoe_train_bad_disturbances tool_cmoe_train_bad_mix tool_cmoe_train_bad_expert_iterations
+                       PROPERTIES WILL_FAIL TRUE)
+  # imitation of the scripted gait: the log's weight falls to 0 at --imitation-iterations (the
+  # expert mixed into every action, its share on its own schedule)
   add_test(NAME tool_cmoe_train_imitation
            COMMAND cmoe_train --iterations 2 --envs 8 --steps 4 --imitation 2 --imitation-iterations 2
-                   --expert-share 0.5 --init-std 0.05 --entropy-coef 0 --commands forward --disturbances off
+                   --expert-share 0.5 --expert-mix actions --expert-iterations 4 --init-std 0.05 --entropy-coef 0
+                   --commands forward --disturbances off
                    --out ${_train}/f)
   add_test(NAME tool_cmoe_train_imitation_log COMMAND ${CMAKE_COMMAND} -E cat ${_train}/f/log.csv)
   set_tests_properties(tool_cmoe_train_imitation PROPERTIES FIXTURES_SETUP train_f)

@@ -11,7 +11,7 @@
 //              [--policy-latent sample|mean] [--actor-hidden A,B,..] [--critic-hidden A,B,..]
 //              [--only-positive-rewards on|off] [--reward TERM=WEIGHT]...
 //              [--imitation COEF] [--imitation-iterations K] [--expert-share F] [--commands mixed|forward]
-//              [--disturbances on|off]
+//              [--expert-mix environments|actions] [--expert-iterations K] [--disturbances on|off]
 //
 // --size small (the default) is the configuration for a 2-core machine (see small_config);
 // --size official is the authors' sizes and settings. The flags after --quiet override either.
@@ -20,8 +20,11 @@
 // terrain-aware scripted gait's action at every state the policy visits (sim/gait_expert.hpp:
 // the policy drives, the gait labels, as in DAgger); the weight falls linearly to 0 at
 // iteration K (--imitation-iterations, all of them by default), PPO alone after it. With
-// --expert-share F a share of the environments (F at first, falling with the weight) acts on the
-// gait's labels plus the policy's noise, so that the states visited stay near a walk. Not in the
+// --expert-share F the gait takes part in acting, F at first, falling linearly to 0 at iteration
+// K (--expert-iterations, --imitation-iterations by default): with --expert-mix environments
+// (the default) a share F of the environments acts on the gait's labels plus the policy's
+// noise, with --expert-mix actions every environment acts on F label + (1 - F) mean plus the
+// noise (DAgger's mixture policy, rl/runner.hpp); the states visited stay near a walk. Not in the
 // paper: the harness's own shortcut to walking on 2 cores (docs/results.md). --commands
 // forward draws only the hard commands (straight ahead, 0.3-1 m/s), which the gait's walk
 // ahead matches. --disturbances off trains without the random forces on the base and the
@@ -75,7 +78,7 @@ int usage() {
                "         [--policy-latent sample|mean] [--actor-hidden A,B,..] [--critic-hidden A,B,..]\n"
                "         [--only-positive-rewards on|off] [--reward TERM=WEIGHT]...\n"
                "         [--imitation COEF] [--imitation-iterations K] [--expert-share F] [--commands mixed|forward]\n"
-               "         [--disturbances on|off]\n");
+               "         [--expert-mix environments|actions] [--expert-iterations K] [--disturbances on|off]\n");
   return 2;
 }
 
@@ -128,10 +131,11 @@ std::string duration(double s) {
 
 int main(int argc, char** argv) {
   std::string variant_name = "cmoe", size = "small", out = "train", resume;
-  std::string schedule = "adaptive", latent, positive, commands = "mixed", disturbances = "on";
+  std::string schedule = "adaptive", latent, positive, commands = "mixed", disturbances = "on", expert_mix = "environments";
   double envs = 256, iterations = 500, steps = 24, threads = 2, seed = 1, every = 25;
   const double unset = std::numeric_limits<double>::quiet_NaN();
   double init_std = unset, epochs = unset, lr = unset, imitation = 0, imitation_iterations = unset, expert_share = 0, entropy_coef = unset;
+  double expert_iterations = unset;
   std::vector<cmoe::Index> actor_hidden, critic_hidden;
   std::vector<std::pair<cmoe::RewardTerm, double>> reward_weights;  // --reward, in order
   bool quiet = false, fixed_std = false;
@@ -169,6 +173,8 @@ int main(int argc, char** argv) {
     else if (a == "--disturbances" && i + 1 < argc) disturbances = argv[++i];
     else if (a == "--imitation" && number(imitation)) {}
     else if (a == "--expert-share" && number(expert_share)) {}
+    else if (a == "--expert-mix" && i + 1 < argc) expert_mix = argv[++i];
+    else if (a == "--expert-iterations" && number(expert_iterations)) {}
     else if (a == "--entropy-coef" && number(entropy_coef)) {}
     else if (a == "--imitation-iterations" && number(imitation_iterations)) {}
     else if (a == "--policy-latent" && i + 1 < argc) latent = argv[++i];
@@ -222,11 +228,13 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (std::isnan(imitation_iterations)) imitation_iterations = iterations;
-  if (!(imitation >= 0 && imitation <= 1e6) || !(imitation_iterations >= 1) || !(expert_share >= 0 && expert_share <= 1) ||
-      (expert_share > 0 && !(imitation > 0)) || (commands != "mixed" && commands != "forward") ||
+  if (std::isnan(expert_iterations)) expert_iterations = imitation_iterations;
+  if (!(imitation >= 0 && imitation <= 1e6) || !(imitation_iterations >= 1) || !(expert_iterations >= 1) ||
+      !(expert_share >= 0 && expert_share <= 1) || (expert_share > 0 && !(imitation > 0)) ||
+      (expert_mix != "environments" && expert_mix != "actions") || (commands != "mixed" && commands != "forward") ||
       (disturbances != "on" && disturbances != "off")) {
-    std::fprintf(stderr, "--imitation: in [0, 1e6]; --imitation-iterations: at least 1; --expert-share: in [0, 1], with --imitation;"
-                         " --commands: mixed or forward; --disturbances: on or off\n");
+    std::fprintf(stderr, "--imitation: in [0, 1e6]; --imitation-iterations, --expert-iterations: at least 1; --expert-share: in [0, 1],"
+                         " with --imitation; --expert-mix: environments or actions; --commands: mixed or forward; --disturbances: on or off\n");
     return 2;
   }
   const bool only_positive = positive == "on";
@@ -280,6 +288,9 @@ int main(int argc, char** argv) {
   pc.sample_policy_latent = latent == "sample";
   // the imitation weight at the start of iteration i (0-based): linear to 0 at K
   auto anneal_at = [&](std::int64_t i) { return std::max(0.0, 1.0 - static_cast<double>(i) / imitation_iterations); };
+  // the expert's share at the start of iteration i: linear to 0 at its own K
+  auto share_at = [&](std::int64_t i) { return expert_share * std::max(0.0, 1.0 - static_cast<double>(i) / expert_iterations); };
+  const cmoe::ExpertMix mix = expert_mix == "actions" ? cmoe::ExpertMix::Actions : cmoe::ExpertMix::Environments;
   pc.imitation_coef = imitation;
   auto runner = cmoe::make_on_policy_runner(model, *env.value(), pc);
   if (!runner) {
@@ -294,6 +305,7 @@ int main(int argc, char** argv) {
                {"learning_rate", pc.learning_rate}, {"lr_schedule", schedule}, {"entropy_coef", pc.entropy_coef}, {"fixed_std", fixed_std}, {"policy_latent", latent},
                {"only_positive_rewards", only_positive}, {"reward_weights", weights},
                {"imitation", imitation}, {"imitation_iterations", imitation_iterations}, {"expert_share", expert_share},
+               {"expert_mix", expert_mix}, {"expert_iterations", expert_iterations},
                {"commands", commands}, {"disturbances", disturbances}};
   if (!resume.empty()) {
     if (cmoe::Status s = cmoe::io::restore_checkpoint(resume, runner.value().ppo(), state); !s) {
@@ -341,7 +353,7 @@ int main(int argc, char** argv) {
     const double coef = imitation * anneal_at(i);
     if (imitation > 0) {  // (the environments have an expert: ec.expert)
       (void)runner.value().set_imitation_coef(coef);
-      (void)runner.value().set_expert_share(expert_share * anneal_at(i));
+      (void)runner.value().set_expert_share(share_at(i), mix);
     }
     const cmoe::IterationStats it = runner.value().iterate(rng);
     if (!it.update.status.ok()) std::fprintf(stderr, "\niteration %ld: %s\n", static_cast<long>(i), it.update.status.message().c_str());

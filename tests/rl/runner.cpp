@@ -5,7 +5,9 @@
 
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 using namespace cmoe;
 
@@ -85,4 +87,66 @@ TEST_CASE("imitation learns the expert's actions, its driven samples out of the 
   CHECK_FALSE(runner.value().set_imitation_coef(std::nan("")).ok());
   CHECK_FALSE(runner.value().set_expert_share(1.5).ok());
   CHECK(runner.value().set_expert_share(1.0).ok());
+}
+
+namespace {
+// ContextReach, keeping the actions each step applied
+struct RecordingReach final : VecEnv<float> {
+  explicit RecordingReach(const ContextReachConfig& c) : env(c) {}
+  EnvSpec spec() const override { return env.spec(); }
+  void reset(Rng& rng, EnvBuffers<float>& out) override { env.reset(rng, out); }
+  void step(const ConstMatrixRef<float>& actions, Rng& rng, EnvBuffers<float>& out) override {
+    applied.emplace_back(actions);
+    env.step(actions, rng, out);
+  }
+  bool has_expert() const override { return env.has_expert(); }
+  bool expert_actions(MatrixRef<float> out) override { return env.expert_actions(out); }
+  ContextReach<float> env;
+  std::vector<Matrix<float>> applied;
+};
+}  // namespace
+
+// What each environment acts on, from the stored sample a, mean mu and label l of every step:
+// an environment share f: a + (l - mu) in the first round(f N) environments, a in the others;
+// an action share f: a + f (l - mu) in all of them. The expert's samples carry no advantage.
+TEST_CASE("an expert share acts on the labels per environment or mixed into every action") {
+  struct Case {
+    ExpertMix mix;
+    double share;
+  };
+  for (const Case c : {Case{ExpertMix::Environments, 0.25}, Case{ExpertMix::Actions, 0.3}, Case{ExpertMix::Actions, 0.0}}) {
+    CAPTURE(to_string(c.mix));
+    CAPTURE(c.share);
+    ContextReachConfig ec;
+    ec.n_envs = 16;
+    RecordingReach env(ec);
+    Rng rng(4);
+    ActorCritic<float> model = make_actor_critic<float>(context_reach_policy(PolicyVariant::Base, ec), rng);
+    PpoConfig pc = official_ppo_config();
+    pc.imitation_coef = 1.0;  // (the storage keeps the labels)
+    auto runner = make_on_policy_runner(model, env, pc);
+    REQUIRE(runner.ok());
+    REQUIRE(runner.value().set_expert_share(c.share, c.mix).ok());
+    CHECK(runner.value().expert_mix() == c.mix);
+    CHECK(runner.value().expert_share() == c.share);
+    REQUIRE(runner.value().iterate(rng).update.status.ok());
+    const RolloutStorage<float>& st = runner.value().storage();
+    REQUIRE(static_cast<Index>(env.applied.size()) == st.n_steps);
+    const Index N = 16, driven = c.mix == ExpertMix::Environments ? 4 : (c.share > 0 ? N : 0);
+    double largest_pull = 0;
+    for (Index t = 0; t < st.n_steps; ++t) {
+      const auto a = st.actions.middleCols(st.column(t), N);
+      const auto mu = st.action_mean.middleCols(st.column(t), N);
+      const auto l = st.expert_actions.middleCols(st.column(t), N);
+      for (Index e = 0; e < N; ++e) {
+        const double f = e < driven ? (c.mix == ExpertMix::Actions ? c.share : 1.0) : 0.0;
+        const Vector<float> want = (a.col(e).cast<double>() + f * (l.col(e) - mu.col(e)).cast<double>()).cast<float>();
+        CHECK((env.applied[static_cast<std::size_t>(t)].col(e) - want).cwiseAbs().maxCoeff() <= 1e-5f);
+        largest_pull = std::max(largest_pull, f * static_cast<double>((l.col(e) - mu.col(e)).cwiseAbs().maxCoeff()));
+        if (e < driven) CHECK(st.advantages(0, st.column(t) + e) == 0.0f);
+        else CHECK(st.advantages(0, st.column(t) + e) != 0.0f);
+      }
+    }
+    if (c.share > 0) CHECK(largest_pull > 0.01);  // (the labels do move the actions)
+  }
 }

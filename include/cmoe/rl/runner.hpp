@@ -15,11 +15,16 @@
 /// Imitation (`imitation_coef` > 0, an environment with an expert): at every step the
 /// environment's expert labels the states the policy visits (the policy drives: DAgger), and
 /// the update adds imitation_coef mse(mu, label) to its loss. With an expert share f
-/// (set_expert_share), the first round(f N) environments act on the expert's label plus the
-/// policy's exploration noise instead of the policy's mean (the states stay near the expert's
-/// walk while the policy learns it). Their samples teach the imitation and value losses only:
-/// the storage records the policy's own sampled action with its log-probability and a zero
-/// advantage, so that PPO's ratio stays finite and its surrogate ignores them.
+/// (set_expert_share) the expert takes part in acting, in one of two ways (`ExpertMix`):
+///   - Environments: the first round(f N) environments act on the expert's label plus the
+///     policy's exploration noise instead of the policy's mean, the others on the policy's
+///     sample (the states stay near the expert's walk while the policy learns it);
+///   - Actions: every environment acts on f label + (1 - f) mu plus the noise (DAgger's
+///     mixture policy: the states drift from the expert's towards the learner's as f falls,
+///     and the labels the learner needs are those of states it nearly reaches itself).
+/// Samples the expert took part in teach the imitation and value losses only: the storage
+/// records the policy's own sampled action with its log-probability and a zero advantage, so
+/// that PPO's ratio stays finite and its surrogate ignores them.
 
 #include "cmoe/core/config.hpp"
 #include "cmoe/core/rng.hpp"
@@ -50,6 +55,11 @@ struct IterationStats {
   double collection_seconds = 0;
   double update_seconds = 0;
 };
+
+/// How an expert share takes part in acting (see the file comment).
+enum class ExpertMix { Environments, Actions };
+
+inline const char* to_string(ExpertMix m) noexcept { return m == ExpertMix::Actions ? "actions" : "environments"; }
 
 template <class S>
 class OnPolicyRunner {
@@ -93,10 +103,11 @@ class OnPolicyRunner {
       bool driven = false;
       if ((imitating() || n_driven_ > 0) && env_->expert_actions(labels_)) {
         if (imitating()) record_expert_actions<S>(storage_, labels_);
-        if (n_driven_ > 0) {  // the expert's label with the policy's noise
+        if (n_driven_ > 0) {  // the expert's label (or its share of the mean) with the policy's noise
           driven = true;
           executed_ = actions_;
-          for (Index e = 0; e < n_driven_; ++e) executed_.col(e) += labels_.col(e) - action_mean(ws_).col(e);
+          const S f = mix_ == ExpertMix::Actions ? static_cast<S>(share_) : S(1);
+          for (Index e = 0; e < n_driven_; ++e) executed_.col(e) += f * (labels_.col(e) - action_mean(ws_).col(e));
         }
       }
       record_action<S>(storage_, buffers_.actor_obs, buffers_.critic_obs, actions_, action_mean(ws_),
@@ -150,16 +161,21 @@ class OnPolicyRunner {
     ppo_.set_imitation_coef(c);
     return {};
   }
-  /// The share of the environments that act on the expert's labels, from the next iteration
-  /// on (annealing). Errors: outside [0, 1], or > 0 without an expert.
-  Status set_expert_share(double f) {
+  /// The expert's share in acting from the next iteration on (annealing): of the environments
+  /// or of every action (`mix`, see the file comment). Errors: outside [0, 1], or > 0 without
+  /// an expert.
+  Status set_expert_share(double f, ExpertMix mix = ExpertMix::Environments) {
     if (!(f >= 0 && f <= 1)) return make_error(ErrorCode::OutOfRange, "expert_share", "in [0, 1]", std::to_string(f));
     if (f > 0 && !env_->has_expert())
       return make_error(ErrorCode::InvalidArgument, "expert_share", "an environment with an expert",
                         "an environment without one");
-    n_driven_ = static_cast<Index>(std::lround(f * static_cast<double>(N_)));
+    share_ = f;
+    mix_ = mix;
+    n_driven_ = mix == ExpertMix::Actions ? (f > 0 ? N_ : 0) : static_cast<Index>(std::lround(f * static_cast<double>(N_)));
     return {};
   }
+  double expert_share() const noexcept { return share_; }
+  ExpertMix expert_mix() const noexcept { return mix_; }
   const RolloutStorage<S>& storage() const noexcept { return storage_; }
   Index iterations() const noexcept { return iterations_; }
 
@@ -180,7 +196,9 @@ class OnPolicyRunner {
   VecEnv<S>* env_;
   PpoConfig config_;
   Index N_ = 0;
-  Index n_driven_ = 0;  ///< environments acting on the expert's labels
+  Index n_driven_ = 0;  ///< environments the expert takes part in (the first ones)
+  double share_ = 0;
+  ExpertMix mix_ = ExpertMix::Environments;
   CmoePpo<S> ppo_;
   RolloutStorage<S> storage_;
   EnvBuffers<S> buffers_;
