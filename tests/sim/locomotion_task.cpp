@@ -330,6 +330,9 @@ TEST_CASE("the disturbance force is redrawn every interval, and disable_disturba
   CHECK(draws == 3);  // 24 policy steps, a new force every 8
   CHECK(prev.head<2>().norm() > 0.0);
 
+  RandomizationConfig none = c.randomization;
+  none.enabled = false;
+  CHECK_FALSE(none.has_disturbances());  // (the randomisation off takes them with it)
   c.randomization.disable_disturbances();
   CHECK_FALSE(c.randomization.has_disturbances());
   CHECK(c.randomization.enabled);  // the rest of the randomisation stays on

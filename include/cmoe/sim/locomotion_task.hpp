@@ -84,7 +84,8 @@ struct RandomizationConfig {
     disturbance_interval = 0;
     push_interval_seconds = 0;
   }
-  bool has_disturbances() const noexcept { return disturbance_interval > 0 || push_interval_seconds > 0; }
+  /// Whether the task applies random forces on the base or pushes.
+  bool has_disturbances() const noexcept { return enabled && (disturbance_interval > 0 || push_interval_seconds > 0); }
 };
 
 namespace detail {
