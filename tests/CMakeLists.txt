@@ -179,9 +179,14 @@ if(TARGET cmoe_reward_probe)
   add_test(NAME tool_cmoe_reward_probe_no_disturbances
            COMMAND cmoe_reward_probe --episodes 1 --steps 5 --disturbances off)
   set_tests_properties(tool_cmoe_reward_probe_no_disturbances PROPERTIES PASS_REGULAR_EXPRESSION "no disturbances\n.*expert_noise")
+  add_test(NAME tool_cmoe_reward_probe_continue
+           COMMAND cmoe_reward_probe --episodes 1 --steps 5 --disturbances off --expert-replan continue)
+  set_tests_properties(tool_cmoe_reward_probe_continue PROPERTIES PASS_REGULAR_EXPRESSION "times in 1 episodes, [^\n]*: continue\\)")
   add_test(NAME tool_cmoe_reward_probe_bad_terrain COMMAND cmoe_reward_probe --terrain lava)
   add_test(NAME tool_cmoe_reward_probe_bad_disturbances COMMAND cmoe_reward_probe --disturbances maybe)
-  set_tests_properties(tool_cmoe_reward_probe_bad_terrain tool_cmoe_reward_probe_bad_disturbances PROPERTIES WILL_FAIL TRUE)
+  add_test(NAME tool_cmoe_reward_probe_bad_replan COMMAND cmoe_reward_probe --expert-replan later)
+  set_tests_properties(tool_cmoe_reward_probe_bad_terrain tool_cmoe_reward_probe_bad_disturbances
+                       tool_cmoe_reward_probe_bad_replan PROPERTIES WILL_FAIL TRUE)
 endif()
 
 # ---- the analysis tool: an untrained mixture's gates recorded, the metrics, the plots ----
@@ -237,16 +242,18 @@ if(TARGET cmoe_train)
   add_test(NAME tool_cmoe_train_bad_disturbances COMMAND cmoe_train --disturbances maybe --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_mix COMMAND cmoe_train --imitation 1 --expert-share 1 --expert-mix states --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_expert_iterations COMMAND cmoe_train --imitation 1 --expert-iterations 0 --out ${_train}/d)
+  add_test(NAME tool_cmoe_train_bad_replan COMMAND cmoe_train --imitation 1 --expert-replan resume --out ${_train}/d)
   set_tests_properties(tool_cmoe_train_bad_widths tool_cmoe_train_bad_switch tool_cmoe_train_bad_std
                        tool_cmoe_train_bad_reward tool_cmoe_train_share_without_imitation tool_cmoe_train_bad_share
                        tool_cmoe_train_bad_disturbances tool_cmoe_train_bad_mix tool_cmoe_train_bad_expert_iterations
-                       PROPERTIES WILL_FAIL TRUE)
+                       tool_cmoe_train_bad_replan PROPERTIES WILL_FAIL TRUE)
   # imitation of the scripted gait: the log's weight falls to 0 at --imitation-iterations (the
-  # expert mixed into every action, its share on its own schedule)
+  # expert mixed into every action, its share on its own schedule, keeping its phase when it
+  # takes up a plan again)
   add_test(NAME tool_cmoe_train_imitation
            COMMAND cmoe_train --iterations 2 --envs 8 --steps 4 --imitation 2 --imitation-iterations 2
-                   --expert-share 0.5 --expert-mix actions --expert-iterations 4 --init-std 0.05 --entropy-coef 0
-                   --commands forward --disturbances off
+                   --expert-share 0.5 --expert-mix actions --expert-iterations 4 --expert-replan continue
+                   --init-std 0.05 --entropy-coef 0 --commands forward --disturbances off
                    --out ${_train}/f)
   add_test(NAME tool_cmoe_train_imitation_log COMMAND ${CMAKE_COMMAND} -E cat ${_train}/f/log.csv)
   set_tests_properties(tool_cmoe_train_imitation PROPERTIES FIXTURES_SETUP train_f)

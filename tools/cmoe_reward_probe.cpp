@@ -16,10 +16,11 @@
 // forward speed, then each reward term's mean per step.
 //
 //   cmoe_reward_probe [--episodes N] [--steps T] [--std S] [--seed S] [--terrain flat|...]
-//                     [--difficulty D] [--disturbances on|off]
+//                     [--difficulty D] [--disturbances on|off] [--expert-replan restart|continue]
 //
-// --disturbances off leaves out the random forces on the base and the pushes (cmoe_train's
-// flag of the same name).
+// --disturbances off leaves out the random forces on the base and the pushes, and
+// --expert-replan sets how the expert takes up a plan the robot has left (cmoe_train's flags of
+// the same names).
 
 #include "cmoe/sim/gait_expert.hpp"
 #include "cmoe/sim/kinematic_harness.hpp"
@@ -45,7 +46,7 @@ struct Probe {
 int usage() {
   std::fprintf(stderr,
                "usage: cmoe_reward_probe [--episodes N] [--steps T] [--std S] [--seed S] [--terrain NAME] [--difficulty D]\n"
-               "         [--disturbances on|off]\n");
+               "         [--disturbances on|off] [--expert-replan restart|continue]\n");
   return 2;
 }
 
@@ -54,7 +55,7 @@ int usage() {
 int main(int argc, char** argv) {
   using namespace cmoe;
   double episodes = 64, max_steps = 500, std_dev = 0.5, seed = 3, difficulty = 0.0;
-  std::string terrain_name = "flat", disturbances = "on";
+  std::string terrain_name = "flat", disturbances = "on", expert_replan = "restart";
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto number = [&](double& v) {
@@ -64,6 +65,7 @@ int main(int argc, char** argv) {
     };
     if (a == "--terrain" && i + 1 < argc) terrain_name = argv[++i];
     else if (a == "--disturbances" && i + 1 < argc) disturbances = argv[++i];
+    else if (a == "--expert-replan" && i + 1 < argc) expert_replan = argv[++i];
     else if (a == "--episodes" && number(episodes)) {}
     else if (a == "--steps" && number(max_steps)) {}
     else if (a == "--std" && number(std_dev)) {}
@@ -83,9 +85,9 @@ int main(int argc, char** argv) {
   }
   if (!(episodes >= 1 && episodes <= 1e6 && max_steps >= 1 && max_steps <= 1e6 && std_dev >= 0 && std_dev <= 10 &&
         difficulty >= 0 && difficulty <= 1 && seed >= 0) ||
-      (disturbances != "on" && disturbances != "off")) {
+      (disturbances != "on" && disturbances != "off") || (expert_replan != "restart" && expert_replan != "continue")) {
     std::fprintf(stderr, "--episodes, --steps: >= 1; --std in [0, 10]; --difficulty in [0, 1]; --seed >= 0;"
-                         " --disturbances: on or off\n");
+                         " --disturbances: on or off; --expert-replan: restart or continue\n");
     return 2;
   }
   Rng terrain_rng(static_cast<std::uint64_t>(seed));
@@ -114,7 +116,9 @@ int main(int argc, char** argv) {
     Probe& p = probes[static_cast<std::size_t>(mode)];
     Vector<double> a = Vector<double>::Zero(12), q(12), qd(12);
     JointCommand held = JointCommand::zeros(12);
-    GaitExpert<KinematicHarness> expert;
+    GaitExpertConfig xc;
+    xc.replan = expert_replan == "continue" ? ExpertReplan::Continue : ExpertReplan::Restart;
+    GaitExpert<KinematicHarness> expert(xc);
     for (int e = 0; e < static_cast<int>(episodes); ++e) {
       EpisodeSpec sp;
       sp.x = 1.0;
@@ -177,7 +181,8 @@ int main(int argc, char** argv) {
     std::printf("%-12s %9.1f %12.5f %12.4f %7.3f m/s\n", names[mode], p.steps / p.episodes, p.reward / p.steps, p.worst,
                 p.vx / p.steps);
   }
-  std::printf("(the expert started its gait again %ld times in %g episodes)\n", static_cast<long>(replans[4]), episodes);
+  std::printf("(the expert took up its plan again %ld and %ld times in %g episodes, without and with the noise: %s)\n",
+              static_cast<long>(replans[4]), static_cast<long>(replans[5]), episodes, expert_replan.c_str());
   std::printf("\nper step, by term:\n%-24s", "term");
   for (const char* n : names) std::printf(" %12s", n);
   std::printf("\n");

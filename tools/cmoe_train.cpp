@@ -11,7 +11,8 @@
 //              [--policy-latent sample|mean] [--actor-hidden A,B,..] [--critic-hidden A,B,..]
 //              [--only-positive-rewards on|off] [--reward TERM=WEIGHT]...
 //              [--imitation COEF] [--imitation-iterations K] [--expert-share F] [--commands mixed|forward]
-//              [--expert-mix environments|actions] [--expert-iterations K] [--disturbances on|off]
+//              [--expert-mix environments|actions] [--expert-iterations K] [--expert-replan continue|restart]
+//              [--disturbances on|off]
 //
 // --size small (the default) is the configuration for a 2-core machine (see small_config);
 // --size official is the authors' sizes and settings. The flags after --quiet override either.
@@ -24,7 +25,10 @@
 // K (--expert-iterations, --imitation-iterations by default): with --expert-mix environments
 // (the default) a share F of the environments acts on the gait's labels plus the policy's
 // noise, with --expert-mix actions every environment acts on F label + (1 - F) mean plus the
-// noise (DAgger's mixture policy, rl/runner.hpp); the states visited stay near a walk. Not in the
+// noise (DAgger's mixture policy, rl/runner.hpp); the states visited stay near a walk.
+// --expert-replan: where the robot has left the gait's plan, the gait starts from the
+// beginning (restart, the default) or takes the plan up again keeping its stepping phase
+// (continue; sim/gait_expert.hpp). Not in the
 // paper: the harness's own shortcut to walking on 2 cores (docs/results.md). --commands
 // forward draws only the hard commands (straight ahead, 0.3-1 m/s), which the gait's walk
 // ahead matches. --disturbances off trains without the random forces on the base and the
@@ -78,7 +82,8 @@ int usage() {
                "         [--policy-latent sample|mean] [--actor-hidden A,B,..] [--critic-hidden A,B,..]\n"
                "         [--only-positive-rewards on|off] [--reward TERM=WEIGHT]...\n"
                "         [--imitation COEF] [--imitation-iterations K] [--expert-share F] [--commands mixed|forward]\n"
-               "         [--expert-mix environments|actions] [--expert-iterations K] [--disturbances on|off]\n");
+               "         [--expert-mix environments|actions] [--expert-iterations K] [--expert-replan continue|restart]\n"
+               "         [--disturbances on|off]\n");
   return 2;
 }
 
@@ -132,6 +137,7 @@ std::string duration(double s) {
 int main(int argc, char** argv) {
   std::string variant_name = "cmoe", size = "small", out = "train", resume;
   std::string schedule = "adaptive", latent, positive, commands = "mixed", disturbances = "on", expert_mix = "environments";
+  std::string expert_replan = "restart";
   double envs = 256, iterations = 500, steps = 24, threads = 2, seed = 1, every = 25;
   const double unset = std::numeric_limits<double>::quiet_NaN();
   double init_std = unset, epochs = unset, lr = unset, imitation = 0, imitation_iterations = unset, expert_share = 0, entropy_coef = unset;
@@ -175,6 +181,7 @@ int main(int argc, char** argv) {
     else if (a == "--expert-share" && number(expert_share)) {}
     else if (a == "--expert-mix" && i + 1 < argc) expert_mix = argv[++i];
     else if (a == "--expert-iterations" && number(expert_iterations)) {}
+    else if (a == "--expert-replan" && i + 1 < argc) expert_replan = argv[++i];
     else if (a == "--entropy-coef" && number(entropy_coef)) {}
     else if (a == "--imitation-iterations" && number(imitation_iterations)) {}
     else if (a == "--policy-latent" && i + 1 < argc) latent = argv[++i];
@@ -231,10 +238,11 @@ int main(int argc, char** argv) {
   if (std::isnan(expert_iterations)) expert_iterations = imitation_iterations;
   if (!(imitation >= 0 && imitation <= 1e6) || !(imitation_iterations >= 1) || !(expert_iterations >= 1) ||
       !(expert_share >= 0 && expert_share <= 1) || (expert_share > 0 && !(imitation > 0)) ||
-      (expert_mix != "environments" && expert_mix != "actions") || (commands != "mixed" && commands != "forward") ||
+      (expert_mix != "environments" && expert_mix != "actions") || (expert_replan != "continue" && expert_replan != "restart") ||
+      (commands != "mixed" && commands != "forward") ||
       (disturbances != "on" && disturbances != "off")) {
     std::fprintf(stderr, "--imitation: in [0, 1e6]; --imitation-iterations, --expert-iterations: at least 1; --expert-share: in [0, 1],"
-                         " with --imitation; --expert-mix: environments or actions; --commands: mixed or forward; --disturbances: on or off\n");
+                         " with --imitation; --expert-mix: environments or actions; --expert-replan: continue or restart; --commands: mixed or forward; --disturbances: on or off\n");
     return 2;
   }
   const bool only_positive = positive == "on";
@@ -268,6 +276,7 @@ int main(int argc, char** argv) {
   if (commands == "forward") ec.task.commands.easy_fraction = 0.0;
   if (disturbances == "off") ec.task.randomization.disable_disturbances();
   ec.expert = imitation > 0;
+  ec.expert_config.replan = expert_replan == "restart" ? cmoe::ExpertReplan::Restart : cmoe::ExpertReplan::Continue;
   nlohmann::json weights = nlohmann::json::object();
   for (const auto& [t, w] : reward_weights) {
     ec.task.rewards.weight(t) = w;
@@ -286,10 +295,11 @@ int main(int argc, char** argv) {
   pc.learn_std = !fixed_std;
   if (schedule == "fixed") pc.schedule = cmoe::LrSchedule::Fixed;
   pc.sample_policy_latent = latent == "sample";
-  // the imitation weight at the start of iteration i (0-based): linear to 0 at K
-  auto anneal_at = [&](std::int64_t i) { return std::max(0.0, 1.0 - static_cast<double>(i) / imitation_iterations); };
-  // the expert's share at the start of iteration i: linear to 0 at its own K
-  auto share_at = [&](std::int64_t i) { return expert_share * std::max(0.0, 1.0 - static_cast<double>(i) / expert_iterations); };
+  // the imitation weight (relative) and the expert's share at the start of iteration i
+  // (0-based): each linear to 0 at its own K
+  auto falling = [](std::int64_t i, double k) { return std::max(0.0, 1.0 - static_cast<double>(i) / k); };
+  auto anneal_at = [&](std::int64_t i) { return falling(i, imitation_iterations); };
+  auto share_at = [&](std::int64_t i) { return expert_share * falling(i, expert_iterations); };
   const cmoe::ExpertMix mix = expert_mix == "actions" ? cmoe::ExpertMix::Actions : cmoe::ExpertMix::Environments;
   pc.imitation_coef = imitation;
   auto runner = cmoe::make_on_policy_runner(model, *env.value(), pc);
@@ -306,6 +316,7 @@ int main(int argc, char** argv) {
                {"only_positive_rewards", only_positive}, {"reward_weights", weights},
                {"imitation", imitation}, {"imitation_iterations", imitation_iterations}, {"expert_share", expert_share},
                {"expert_mix", expert_mix}, {"expert_iterations", expert_iterations},
+               {"expert_replan", expert_replan},
                {"commands", commands}, {"disturbances", disturbances}};
   if (!resume.empty()) {
     if (cmoe::Status s = cmoe::io::restore_checkpoint(resume, runner.value().ppo(), state); !s) {

@@ -15,6 +15,7 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <string>
 
 using namespace cmoe;
 
@@ -90,19 +91,97 @@ TEST_CASE("the expert's label: the held PD target that averages the gait's torqu
 }
 
 TEST_CASE("the expert's labels walk the task, the zero action stands") {
-  Episode walked, stood;
-  GaitExpert<KinematicHarness> x1, x2;
+  Episode walked, stood, stood_restart;
+  GaitExpertConfig keep;
+  keep.replan = ExpertReplan::Continue;
+  GaitExpert<KinematicHarness> x1(keep), x2(keep), x3;
+  CHECK(x3.config().replan == ExpertReplan::Restart);
   x1.reset(walked.sim);
   x2.reset(stood.sim);
+  x3.reset(stood_restart.sim);
   const double d_walk = drive(walked, x1, 250, true);   // 5 s
   const double d_stand = drive(stood, x2, 250, false);
-  MESSAGE("5 s: labels " << d_walk << " m, zero action " << d_stand << " m; the standing robot's expert started again "
-                         << x2.replans() << " times");
+  const double d_stand_restart = drive(stood_restart, x3, 250, false);
+  MESSAGE("5 s: labels " << d_walk << " m, zero action " << d_stand << " m; the standing robot's expert took the plan up "
+                         << x2.replans() << " times (restarting " << x3.replans() << " times)");
   CHECK(d_walk > 1.5);
   CHECK(std::abs(d_stand) < 0.3);
-  // the plan walks on while the robot stands: the expert starts the gait again from the state
+  CHECK(d_stand_restart == d_stand);  // the expert only follows
+  // the plan walks on while the robot stands: the expert takes it up from the state again,
+  // keeping its phase (the heading holds), or starting from the beginning
   CHECK(x2.replans() >= 3);
+  CHECK(x2.restarts() == 0);
+  CHECK(x3.replans() >= 3);
+  CHECK(x3.restarts() == x3.replans());
   CHECK(x1.replans() < x2.replans());
+}
+
+namespace {
+// the gait walking the harness for `n` physics steps (stall: the robot held where it is, by PD
+// on its joint positions, while the gait's clock runs on); false if it fell
+bool gait_steps(KinematicHarness& h, ScriptedGait& g, Index n, bool stall = false) {
+  JointCommand cmd = JointCommand::zeros(12), hold = JointCommand::zeros(12);
+  Eigen::Matrix<double, 12, 1> q;
+  for (Index i = 0; i < n; ++i) {
+    g.command(h, cmd);
+    if (stall) {
+      h.joint_positions(q);
+      for (Index j = 0; j < 12; ++j) {
+        const JointSpec& js = h.robot().joints[static_cast<std::size_t>(j)];
+        hold.q(j) = q(j);
+        hold.kp(j) = js.kp;
+        hold.kd(j) = js.kd;
+      }
+    }
+    h.set_joint_command(stall ? hold : cmd);
+    h.step();
+    if (h.illegal_contacts() > 0 || projected_gravity_wxyz(h.base_pose().quat_wxyz).head<2>().norm() > 0.3) return false;
+  }
+  return true;
+}
+}  // namespace
+
+TEST_CASE("replan() takes the plan up where the pelvis is, keeping the steps and the swing's foothold") {
+  for (const bool in_swing : {true, false}) {
+    INFO((in_swing ? "in single support" : "in double support"));
+    KinematicHarness h;
+    ResetSpec rs;
+    rs.x = 1.0;
+    rs.y = 1.5;
+    h.reset(rs);
+    ScriptedGait g(terrain_aware_gait());
+    g.reset(h);
+    // into the walk, then to the phase wanted, a little into it
+    REQUIRE(gait_steps(h, g, 400));
+    Index guard = 0;
+    while (h.double_support() == in_swing && guard++ < 400) REQUIRE(gait_steps(h, g, 1));
+    REQUIRE(h.double_support() != in_swing);
+    REQUIRE(gait_steps(h, g, 4));
+    REQUIRE(h.double_support() != in_swing);
+    // the robot stalls while the plan goes on
+    REQUIRE(gait_steps(h, g, 12, true));
+    const Eigen::Vector3d pelvis = h.base_pose().position;
+    const double off = (g.planned_pelvis() - pelvis).norm();
+    CHECK(off > 0.01);
+    const int swing = 1 - h.stance_foot();
+    const bool swing_up = in_swing && !h.foot(swing).contact;
+    const Index steps = g.steps();
+    const Eigen::Vector3d foothold = g.foothold();
+    g.replan(h);
+    INFO("the plan was " << off << " m away");
+    CHECK((g.planned_pelvis() - pelvis).norm() < 1e-9);
+    if (swing_up) {
+      CHECK(g.steps() == steps);
+      CHECK(g.foothold() == foothold);
+    } else {
+      CHECK(g.steps() >= steps);
+    }
+    // and the walk goes on from there
+    const double x0 = h.base_pose().position.x();
+    CHECK(gait_steps(h, g, 600));  // 3 s
+    CHECK(g.steps() >= steps + 5);
+    CHECK(h.base_pose().position.x() - x0 > 1.0);
+  }
 }
 
 TEST_CASE("an environment's expert follows it without changing it, and labels its states") {
@@ -163,6 +242,16 @@ TEST_CASE("an environment's expert follows it without changing it, and labels it
 TEST_CASE("expert configs out of range are refused") {
   SimVecEnvConfig c;
   c.expert = true;
-  c.expert_gait.speed = -1;
+  CHECK(validate(c).ok());
+  c.expert_config.gait.speed = -1;
   CHECK_FALSE(make_harness_vec_env<float>(c).ok());
+  GaitExpertConfig x;
+  CHECK(validate(x).ok());
+  x.replan_distance = 0;
+  CHECK_FALSE(validate(x).ok());
+  x.replan_distance = 0.1;
+  x.max_heading_error = std::nan("");
+  CHECK_FALSE(validate(x).ok());
+  CHECK(std::string(to_string(ExpertReplan::Continue)) == "continue");
+  CHECK(std::string(to_string(ExpertReplan::Restart)) == "restart");
 }

@@ -20,21 +20,50 @@
 ///
 /// Between labels the expert follows the simulator whoever drives it: observe() runs the
 /// gait's command for every physics step (its clock and its footholds advance) and discards
-/// it. The gait plans its pelvis ahead and does not re-plan; where the pelvis that drives it
-/// is more than `replan_distance` from the plan (a learner that stands, lags or falls), the
-/// expert starts the gait again from the state as it is, so that its labels stay the ones of
-/// a walk that could go on from there. reset() after every episode start.
+/// it. The gait plans its pelvis ahead; where the pelvis that drives it is more than
+/// `replan_distance` from the plan (a learner that stands, lags or falls), the expert takes
+/// the plan up from the state as it is, so that its labels stay the ones of a walk that could
+/// go on from there. `ExpertReplan::Restart` (the default) starts the gait from the beginning,
+/// with the settling double support of an episode's start; `Continue` keeps the gait's
+/// stepping phase and footholds (ScriptedGait::replan()), and restarts only where the robot
+/// has turned more than `max_heading_error` from the gait's heading. Neither is a way back to
+/// the walk from every state: the gait has no balance feedback, and with either most policies
+/// trained on the labels shuffle rather than walk (docs/results.md). reset() after every
+/// episode start.
 
+#include "cmoe/core/status.hpp"
 #include "cmoe/core/types.hpp"
 #include "cmoe/robot/description.hpp"
 #include "cmoe/sim/adapter.hpp"
 #include "cmoe/sim/scripted_gait.hpp"
 
 #include <algorithm>    // clamp
-#include <cmath>        // isfinite
+#include <cmath>        // abs, isfinite, remainder
+#include <string>       // to_string
 #include <type_traits>  // is_copy_constructible_v
 
 namespace cmoe {
+
+/// How the expert takes up a plan the robot has left (see the file comment).
+enum class ExpertReplan { Restart, Continue };
+
+inline const char* to_string(ExpertReplan r) { return r == ExpertReplan::Restart ? "restart" : "continue"; }
+
+struct GaitExpertConfig {
+  ScriptedGaitConfig gait = terrain_aware_gait();
+  double replan_distance = 0.1;     ///< pelvis from the plan (m) beyond which the plan is taken up again
+  ExpertReplan replan = ExpertReplan::Restart;
+  double max_heading_error = 0.35;  ///< Continue: turned further than this (rad), it restarts
+};
+
+inline Status validate(const GaitExpertConfig& c) {
+  if (Status s = validate(c.gait); !s) return s;
+  if (!(c.replan_distance > 0 && c.replan_distance <= 1))
+    return make_error(ErrorCode::OutOfRange, "replan_distance", "in (0, 1] m", std::to_string(c.replan_distance));
+  if (!(c.max_heading_error > 0 && c.max_heading_error <= 3.2))
+    return make_error(ErrorCode::OutOfRange, "max_heading_error", "in (0, 3.2] rad", std::to_string(c.max_heading_error));
+  return {};
+}
 
 template <class Sim>
 class GaitExpert {
@@ -42,8 +71,9 @@ class GaitExpert {
   static_assert(std::is_copy_constructible_v<Sim>, "GaitExpert: the look-ahead runs on a copy of the simulator");
 
  public:
-  explicit GaitExpert(ScriptedGaitConfig c = terrain_aware_gait(), double replan_distance = 0.1)
-      : gait_(c), replan_(replan_distance) {}
+  /// The configuration is taken as given (validate() it first).
+  explicit GaitExpert(GaitExpertConfig c = {}) : c_(c), gait_(c.gait) {}
+  const GaitExpertConfig& config() const noexcept { return c_; }
 
   /// After the simulator's episode start.
   void reset(const Sim& sim) { gait_.reset(sim); }
@@ -52,15 +82,24 @@ class GaitExpert {
   /// step, like a controller; `scratch` receives the gait's command, which is not applied).
   void observe(const Sim& sim) {
     if (scratch_.size() != 12) scratch_ = JointCommand::zeros(12);
-    const Eigen::Vector3d off = gait_.planned_pelvis() - sim.base_pose().position;
-    if (!(off.norm() <= replan_)) {
-      gait_.reset(sim);
+    const BasePose bp = sim.base_pose();
+    const Eigen::Vector3d off = gait_.planned_pelvis() - bp.position;
+    if (!(off.norm() <= c_.replan_distance)) {
+      const double turned = std::remainder(yaw_wxyz(bp.quat_wxyz) - gait_.heading(), 2 * 3.14159265358979323846);
+      if (c_.replan == ExpertReplan::Continue && std::abs(turned) <= c_.max_heading_error) {
+        gait_.replan(sim);
+      } else {
+        gait_.reset(sim);
+        ++restarts_;
+      }
       ++replans_;
     }
     gait_.command(sim, scratch_);
   }
-  /// Times the gait was started again since construction.
+  /// Times the plan was taken up again since construction (restarts included).
   Index replans() const noexcept { return replans_; }
+  /// Of those, the times the gait was started from the beginning.
+  Index restarts() const noexcept { return restarts_; }
 
   /// The label at the simulator's state (12 actions in the adapter's joint order, finite,
   /// within the robot's action clip): see the file comment. `robot` is the description whose PD gains, default pose, action scale
@@ -95,9 +134,9 @@ class GaitExpert {
   const ScriptedGait& gait() const noexcept { return gait_; }
 
  private:
+  GaitExpertConfig c_;
   ScriptedGait gait_, look_gait_;
-  double replan_ = 0.1;
-  Index replans_ = 0;
+  Index replans_ = 0, restarts_ = 0;
   Sim look_sim_;
   JointCommand scratch_;
   Eigen::Matrix<double, 12, 1> q_, qd_;

@@ -195,6 +195,8 @@ class ScriptedGait {
     steps_ = 0;
     stance_ = 0;  // the first single support is on the left foot
     phase_ = Phase::Double;
+    drift_.setZero();
+    drift_at_ = 0;
     z_start_ = b.z() - pelvis_level(x_);
     begin_double_support_plan(h);
     dz_ = 0;
@@ -231,12 +233,50 @@ class ScriptedGait {
     track(h, q, dt, cmd);
   }
 
+  /// Takes the plan up from the state as it is without starting again: the stepping phase,
+  /// its clock, the steps taken and the swing's foothold stay; the feet on the ground become
+  /// their footholds; along the heading the pelvis's plan starts from where the pelvis is (in
+  /// double support the phase is planned again from there, at the plan's speed, so that the
+  /// single support still begins over the stance foot; in single support the plan is moved
+  /// along); across the heading and in height the plan is moved to the pelvis and blended
+  /// back over kRecover. A swing foot the robot has put down lands as in command(), once past
+  /// half its swing. reset() instead starts from the beginning: a double support that settles
+  /// the pelvis (kSettle) before the first step. Call it between command()s.
+  template <class Sim>
+  void replan(const Sim& h) {
+    const Eigen::Vector3d b = to_heading(h.base_pose().position);
+    for (int k = 0; k < 2; ++k) {
+      const bool swinging = phase_ == Phase::Single && k == 1 - stance_;
+      if (swinging || !h.foot(k).contact) continue;
+      const Eigen::Vector3d f = to_heading(h.foot(k).position);
+      hold_[static_cast<std::size_t>(k)] = Foothold{f, ground_level(h, f.x(), f.y())};
+    }
+    const Eigen::Vector3d before = pelvis_at(t_, elapsed_);  // (with what is left of an earlier shift)
+    if (phase_ == Phase::Double) {
+      double x = 0, v = 0;
+      hermite(std::clamp(t_ / T_, 0.0, 1.0), T_, x0_, v0_, x1_, v1_, x, v);
+      x_ = b.x();
+      v_ = std::clamp(t_ > T_ ? v1_ : v, 0.0, c_.speed);
+      y_ = before.y() - drift_now(elapsed_).y();  // the phase's own lateral plan
+      begin_double_support_plan(h);               // (t_ = 0)
+      dz_ = 0;                                    // (the shift below carries the height)
+    } else {
+      const double dx = b.x() - before.x();
+      x1_ += dx;
+    }
+    const Eigen::Vector3d moved = pelvis_at(t_, elapsed_);
+    drift_ = drift_now(elapsed_) + Eigen::Vector3d(0, b.y() - moved.y(), b.z() - moved.z());
+    drift_at_ = elapsed_;
+  }
+
   /// The planned pelvis now (world frame).
   Eigen::Vector3d planned_pelvis() const { return from_heading(pelvis_at(t_, elapsed_)); }
   /// The swing foot's next foothold (foot frame origin, world frame): where it was last planned.
   Eigen::Vector3d foothold() const { return from_heading(target_.p); }
   /// Steps taken (landings) since reset.
   Index steps() const noexcept { return steps_; }
+  /// The heading it walks along (world yaw, rad): the robot's at reset.
+  double heading() const noexcept { return yaw_; }
 
  private:
   enum class Phase { Double, Single };
@@ -264,6 +304,8 @@ class ScriptedGait {
       x = x1_ + v1_ * t;
       y = y1_;
     }
+    const Eigen::Vector3d drift = drift_now(e);  // replan(): the pelvis's place, blended back
+    y += drift.y();
     const double zu = std::clamp(e / kSettle, 0.0, 1.0);
     double z = pelvis_level(x) + z_start_ + smoother(zu) * (c_.base_height - z_start_);
     // within reach of the feet on the ground (and, towards the landing, of the next foothold)
@@ -277,7 +319,11 @@ class ScriptedGait {
     }
     // a new phase changes what bounds the height: from the last phase's height, smoothly
     z += dz_ * (1 - smoother(std::clamp(t / kHeightBlend, 0.0, 1.0)));
-    return Eigen::Vector3d(x, y, z);
+    return Eigen::Vector3d(x, y, z + drift.z());
+  }
+  // what is left at elapsed time e of the last replan()'s shift
+  Eigen::Vector3d drift_now(double e) const {
+    return drift_ * (1 - smoother(std::clamp((e - drift_at_) / kRecover, 0.0, 1.0)));
   }
 
   // the highest pelvis (at x, y) from which leg k reaches its foot frame at f
@@ -640,6 +686,7 @@ class ScriptedGait {
 
   static constexpr double kSettle = 0.6;         ///< s to lower the pelvis at the start
   static constexpr double kHeightBlend = 0.15;   ///< s to blend the height into a new phase
+  static constexpr double kRecover = 0.3;        ///< s to blend a replan()'s shift back into the plan
   static constexpr double kApproach = 0.02;      ///< the sole slows down this far above its foothold (m)
   static constexpr double kApproachSpeed = 0.2;  ///< and comes down at this (m/s)
   static constexpr double kEdgeMargin = 0.02;     ///< aware: level ground this far behind a sole (m)
@@ -665,6 +712,8 @@ class ScriptedGait {
   double x_ = 0, v_ = 0, y_ = 0;        ///< the plan where a phase began
   double x0_ = 0, v0_ = 0, x1_ = 0, v1_ = 0, y0_ = 0, y1_ = 0;  ///< the phase's ends
   double z_start_ = 0, dz_ = 0;  ///< the pelvis height at reset; the height blended into a phase
+  Eigen::Vector3d drift_ = Eigen::Vector3d::Zero();  ///< replan(): the lateral and height shift (heading frame)
+  double drift_at_ = 0;                              ///< and when it was made (elapsed time)
 };
 
 }  // namespace cmoe

@@ -45,7 +45,7 @@ struct SimVecEnvConfig {
   double spawn_noise = 0.5;       ///< xy noise on the start position (m), within the platform
   double yaw_noise = 0.0;         ///< U(+-this) start yaw (rad)
   bool expert = false;            ///< a GaitExpert per environment (see the file comment)
-  ScriptedGaitConfig expert_gait = terrain_aware_gait();
+  GaitExpertConfig expert_config;  ///< with `expert`
 };
 
 inline Status validate(const SimVecEnvConfig& c) {
@@ -58,7 +58,7 @@ inline Status validate(const SimVecEnvConfig& c) {
   if (Status s = validate(c.tile); !s) return s;
   if (!(c.spawn_noise >= 0 && c.spawn_noise <= c.tile.start_platform))
     return make_error(ErrorCode::OutOfRange, "spawn_noise", "in [0, start_platform]", std::to_string(c.spawn_noise));
-  if (c.expert) return validate(c.expert_gait);
+  if (c.expert) return validate(c.expert_config);
   return {};
 }
 
@@ -96,7 +96,7 @@ class SimVecEnv final : public VecEnv<S> {
       rngs_.emplace_back(c_.seed * 0x9e3779b97f4a7c15ull + e + 1);
     }
     if constexpr (kExpertCapable) {
-      if (c_.expert) experts_.assign(n, Expert(c_.expert_gait));
+      if (c_.expert) experts_.assign(n, Expert(c_.expert_config));
     }
     levels_.assign(n, 0);
     columns_.assign(n, 0);
