@@ -22,6 +22,9 @@ quick=0
 
 bash tools/setup_deps.sh test
 jobs=$(nproc 2>/dev/null || echo 2)
+# where the time goes: each phase's end, in seconds since the start (after the setup)
+SECONDS=0
+stamp() { echo "== $1 done at ${SECONDS} s"; }
 
 # -O1 rather than Release's -O3: the same code paths (Eigen's SIMD kernels do not depend on the
 # optimisation level) in less than half the compile time (-O2 takes 1.7x -O1's); -O0 would run
@@ -30,7 +33,9 @@ echo "== g++ optimised build =="
 cmake -S . -B build/test-release -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1 -DNDEBUG" \
   -DCMAKE_CXX_COMPILER=g++ -DCMOE_WERROR=ON -DCMOE_HEADER_CHECK=OFF -DCMOE_NATIVE=OFF >/dev/null
 cmake --build build/test-release -j"$jobs"
+stamp "g++ build"
 (cd build/test-release && ctest -j"$jobs" --output-on-failure)
+stamp "g++ tests"
 
 if [ "$quick" -eq 0 ]; then
   echo "== clang++ AddressSanitizer + UndefinedBehaviorSanitizer build =="
@@ -40,7 +45,9 @@ if [ "$quick" -eq 0 ]; then
     -DCMOE_HEADER_CHECK=ON -DCMOE_EXTERNAL_TESTS=OFF -DCMOE_WITH_MUJOCO=OFF -DCMOE_NATIVE=OFF \
     -DCMOE_ISA_TESTS=OFF >/dev/null
   cmake --build build/asan -j"$jobs"
+  stamp "clang build"
   (cd build/asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
     ctest -j"$jobs" --output-on-failure)
+  stamp "clang tests"
 fi
 echo "all tests passed"
