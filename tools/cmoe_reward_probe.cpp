@@ -56,6 +56,7 @@ int main(int argc, char** argv) {
   using namespace cmoe;
   double episodes = 64, max_steps = 500, std_dev = 0.5, seed = 3, difficulty = 0.0;
   std::string terrain_name = "flat", disturbances = "on", expert_replan = "restart";
+  ExpertReplan replan = ExpertReplan::Restart;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto number = [&](double& v) {
@@ -85,7 +86,7 @@ int main(int argc, char** argv) {
   }
   if (!(episodes >= 1 && episodes <= 1e6 && max_steps >= 1 && max_steps <= 1e6 && std_dev >= 0 && std_dev <= 10 &&
         difficulty >= 0 && difficulty <= 1 && seed >= 0) ||
-      (disturbances != "on" && disturbances != "off") || (expert_replan != "restart" && expert_replan != "continue")) {
+      (disturbances != "on" && disturbances != "off") || !expert_replan_from_string(expert_replan, replan)) {
     std::fprintf(stderr, "--episodes, --steps: >= 1; --std in [0, 10]; --difficulty in [0, 1]; --seed >= 0;"
                          " --disturbances: on or off; --expert-replan: restart or continue\n");
     return 2;
@@ -117,7 +118,7 @@ int main(int argc, char** argv) {
     Vector<double> a = Vector<double>::Zero(12), q(12), qd(12);
     JointCommand held = JointCommand::zeros(12);
     GaitExpertConfig xc;
-    xc.replan = expert_replan == "continue" ? ExpertReplan::Continue : ExpertReplan::Restart;
+    xc.replan = replan;
     GaitExpert<KinematicHarness> expert(xc);
     for (int e = 0; e < static_cast<int>(episodes); ++e) {
       EpisodeSpec sp;

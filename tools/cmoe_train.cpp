@@ -138,6 +138,7 @@ int main(int argc, char** argv) {
   std::string variant_name = "cmoe", size = "small", out = "train", resume;
   std::string schedule = "adaptive", latent, positive, commands = "mixed", disturbances = "on", expert_mix = "environments";
   std::string expert_replan = "restart";
+  cmoe::ExpertReplan replan = cmoe::ExpertReplan::Restart;
   double envs = 256, iterations = 500, steps = 24, threads = 2, seed = 1, every = 25;
   const double unset = std::numeric_limits<double>::quiet_NaN();
   double init_std = unset, epochs = unset, lr = unset, imitation = 0, imitation_iterations = unset, expert_share = 0, entropy_coef = unset;
@@ -238,7 +239,7 @@ int main(int argc, char** argv) {
   if (std::isnan(expert_iterations)) expert_iterations = imitation_iterations;
   if (!(imitation >= 0 && imitation <= 1e6) || !(imitation_iterations >= 1) || !(expert_iterations >= 1) ||
       !(expert_share >= 0 && expert_share <= 1) || (expert_share > 0 && !(imitation > 0)) ||
-      (expert_mix != "environments" && expert_mix != "actions") || (expert_replan != "continue" && expert_replan != "restart") ||
+      (expert_mix != "environments" && expert_mix != "actions") || !cmoe::expert_replan_from_string(expert_replan, replan) ||
       (commands != "mixed" && commands != "forward") ||
       (disturbances != "on" && disturbances != "off")) {
     std::fprintf(stderr, "--imitation: in [0, 1e6]; --imitation-iterations, --expert-iterations: at least 1; --expert-share: in [0, 1],"
@@ -276,7 +277,7 @@ int main(int argc, char** argv) {
   if (commands == "forward") ec.task.commands.easy_fraction = 0.0;
   if (disturbances == "off") ec.task.randomization.disable_disturbances();
   ec.expert = imitation > 0;
-  ec.expert_config.replan = expert_replan == "restart" ? cmoe::ExpertReplan::Restart : cmoe::ExpertReplan::Continue;
+  ec.expert_config.replan = replan;
   nlohmann::json weights = nlohmann::json::object();
   for (const auto& [t, w] : reward_weights) {
     ec.task.rewards.weight(t) = w;

@@ -254,4 +254,9 @@ TEST_CASE("expert configs out of range are refused") {
   CHECK_FALSE(validate(x).ok());
   CHECK(std::string(to_string(ExpertReplan::Continue)) == "continue");
   CHECK(std::string(to_string(ExpertReplan::Restart)) == "restart");
+  ExpertReplan r = ExpertReplan::Restart;
+  CHECK(expert_replan_from_string("continue", r));
+  CHECK(r == ExpertReplan::Continue);
+  CHECK_FALSE(expert_replan_from_string("resume", r));
+  CHECK(r == ExpertReplan::Continue);
 }

@@ -21,8 +21,9 @@
 /// another thread count a policy's batched inference rounds a column differently (by about
 /// an ulp of float: the matrix products' blocking depends on the batch's width), and the
 /// closed loop can carry that into a robot's outcome. A controller whose columns do not depend
-/// on the batch (the zero action, the scripted gait) gives the same report on any thread count. `run_benchmark_scripted`
-/// runs the scripted gait (sim/scripted_gait.hpp) instead, at the physics rate.
+/// on the batch (the zero action, the scripted gait) gives the same report on any thread
+/// count. `run_benchmark_scripted` runs the scripted gait (sim/scripted_gait.hpp) instead, at
+/// the physics rate.
 ///
 /// A `BenchmarkObserver` sees every robot after every policy step (position, time, which
 /// thread's controller acted for it and in which column): with `model_controller`'s gate

@@ -39,7 +39,7 @@
 
 #include <algorithm>    // clamp
 #include <cmath>        // abs, isfinite, remainder
-#include <string>       // to_string
+#include <string>       // string, to_string
 #include <type_traits>  // is_copy_constructible_v
 
 namespace cmoe {
@@ -48,6 +48,16 @@ namespace cmoe {
 enum class ExpertReplan { Restart, Continue };
 
 inline const char* to_string(ExpertReplan r) { return r == ExpertReplan::Restart ? "restart" : "continue"; }
+
+inline bool expert_replan_from_string(const std::string& s, ExpertReplan& out) noexcept {
+  for (ExpertReplan r : {ExpertReplan::Restart, ExpertReplan::Continue}) {
+    if (s == to_string(r)) {
+      out = r;
+      return true;
+    }
+  }
+  return false;
+}
 
 struct GaitExpertConfig {
   ScriptedGaitConfig gait = terrain_aware_gait();
