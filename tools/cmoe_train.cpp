@@ -10,17 +10,19 @@
 //              [--fixed-std]
 //              [--policy-latent sample|mean] [--actor-hidden A,B,..] [--critic-hidden A,B,..]
 //              [--only-positive-rewards on|off] [--reward TERM=WEIGHT]...
-//              [--imitation COEF] [--imitation-iterations K] [--expert-share F] [--commands mixed|forward]
-//              [--expert-mix environments|actions] [--expert-iterations K] [--expert-replan continue|restart]
-//              [--disturbances on|off]
+//              [--imitation COEF] [--imitation-iterations K] [--imitation-hold H] [--expert-share F]
+//              [--commands mixed|forward] [--expert-mix environments|actions] [--expert-iterations K]
+//              [--expert-replan continue|restart] [--disturbances on|off]
 //
 // --size small (the default) is the configuration for a 2-core machine (see small_config);
 // --size official is the authors' sizes and settings. The flags after --quiet override either.
 //
 // --imitation COEF adds COEF mse(mu, label) to the update's loss, the label being the
 // terrain-aware scripted gait's action at every state the policy visits (sim/gait_expert.hpp:
-// the policy drives, the gait labels, as in DAgger); the weight falls linearly to 0 at
-// iteration K (--imitation-iterations, all of them by default), PPO alone after it. With
+// the policy drives, the gait labels, as in DAgger); the weight holds for the first H
+// iterations (--imitation-hold, 0 by default), then falls linearly to 0 at iteration K
+// (--imitation-iterations, all of them by default): PPO alone after it, the reward taking
+// over from the labels between H and K. With
 // --expert-share F the gait takes part in acting, F at first, falling linearly to 0 at iteration
 // K (--expert-iterations, --imitation-iterations by default): with --expert-mix environments
 // (the default) a share F of the environments acts on the gait's labels plus the policy's
@@ -81,9 +83,9 @@ int usage() {
                "         [--fixed-std]\n"
                "         [--policy-latent sample|mean] [--actor-hidden A,B,..] [--critic-hidden A,B,..]\n"
                "         [--only-positive-rewards on|off] [--reward TERM=WEIGHT]...\n"
-               "         [--imitation COEF] [--imitation-iterations K] [--expert-share F] [--commands mixed|forward]\n"
-               "         [--expert-mix environments|actions] [--expert-iterations K] [--expert-replan continue|restart]\n"
-               "         [--disturbances on|off]\n");
+               "         [--imitation COEF] [--imitation-iterations K] [--imitation-hold H] [--expert-share F]\n"
+               "         [--commands mixed|forward] [--expert-mix environments|actions] [--expert-iterations K]\n"
+               "         [--expert-replan continue|restart] [--disturbances on|off]\n");
   return 2;
 }
 
@@ -142,7 +144,7 @@ int main(int argc, char** argv) {
   double envs = 256, iterations = 500, steps = 24, threads = 2, seed = 1, every = 25;
   const double unset = std::numeric_limits<double>::quiet_NaN();
   double init_std = unset, epochs = unset, lr = unset, imitation = 0, imitation_iterations = unset, expert_share = 0, entropy_coef = unset;
-  double expert_iterations = unset;
+  double expert_iterations = unset, imitation_hold = 0;
   std::vector<cmoe::Index> actor_hidden, critic_hidden;
   std::vector<std::pair<cmoe::RewardTerm, double>> reward_weights;  // --reward, in order
   bool quiet = false, fixed_std = false;
@@ -185,6 +187,7 @@ int main(int argc, char** argv) {
     else if (a == "--expert-replan" && i + 1 < argc) expert_replan = argv[++i];
     else if (a == "--entropy-coef" && number(entropy_coef)) {}
     else if (a == "--imitation-iterations" && number(imitation_iterations)) {}
+    else if (a == "--imitation-hold" && number(imitation_hold)) {}
     else if (a == "--policy-latent" && i + 1 < argc) latent = argv[++i];
     else if (a == "--actor-hidden" && i + 1 < argc && parse_widths(argv[i + 1], actor_hidden)) ++i;
     else if (a == "--critic-hidden" && i + 1 < argc && parse_widths(argv[i + 1], critic_hidden)) ++i;
@@ -238,11 +241,12 @@ int main(int argc, char** argv) {
   if (std::isnan(imitation_iterations)) imitation_iterations = iterations;
   if (std::isnan(expert_iterations)) expert_iterations = imitation_iterations;
   if (!(imitation >= 0 && imitation <= 1e6) || !(imitation_iterations >= 1) || !(expert_iterations >= 1) ||
+      !(imitation_hold >= 0 && imitation_hold < imitation_iterations) ||
       !(expert_share >= 0 && expert_share <= 1) || (expert_share > 0 && !(imitation > 0)) ||
       (expert_mix != "environments" && expert_mix != "actions") || !cmoe::expert_replan_from_string(expert_replan, replan) ||
       (commands != "mixed" && commands != "forward") ||
       (disturbances != "on" && disturbances != "off")) {
-    std::fprintf(stderr, "--imitation: in [0, 1e6]; --imitation-iterations, --expert-iterations: at least 1; --expert-share: in [0, 1],"
+    std::fprintf(stderr, "--imitation: in [0, 1e6]; --imitation-iterations, --expert-iterations: at least 1; --imitation-hold: in [0, --imitation-iterations); --expert-share: in [0, 1],"
                          " with --imitation; --expert-mix: environments or actions; --expert-replan: continue or restart; --commands: mixed or forward; --disturbances: on or off\n");
     return 2;
   }
@@ -297,10 +301,12 @@ int main(int argc, char** argv) {
   if (schedule == "fixed") pc.schedule = cmoe::LrSchedule::Fixed;
   pc.sample_policy_latent = latent == "sample";
   // the imitation weight (relative) and the expert's share at the start of iteration i
-  // (0-based): each linear to 0 at its own K
-  auto falling = [](std::int64_t i, double k) { return std::max(0.0, 1.0 - static_cast<double>(i) / k); };
-  auto anneal_at = [&](std::int64_t i) { return falling(i, imitation_iterations); };
-  auto share_at = [&](std::int64_t i) { return expert_share * falling(i, expert_iterations); };
+  // (0-based): 1 up to `from`, then linear to 0 at k (the weight from its hold, the share from 0)
+  auto falling = [](std::int64_t i, double from, double k) {
+    return std::clamp(1.0 - (static_cast<double>(i) - from) / (k - from), 0.0, 1.0);
+  };
+  auto anneal_at = [&](std::int64_t i) { return falling(i, imitation_hold, imitation_iterations); };
+  auto share_at = [&](std::int64_t i) { return expert_share * falling(i, 0.0, expert_iterations); };
   const cmoe::ExpertMix mix = expert_mix == "actions" ? cmoe::ExpertMix::Actions : cmoe::ExpertMix::Environments;
   pc.imitation_coef = imitation;
   auto runner = cmoe::make_on_policy_runner(model, *env.value(), pc);
@@ -315,7 +321,8 @@ int main(int argc, char** argv) {
                {"critic_hidden", model.config.critic_hidden}, {"epochs", pc.n_epochs},
                {"learning_rate", pc.learning_rate}, {"lr_schedule", schedule}, {"entropy_coef", pc.entropy_coef}, {"fixed_std", fixed_std}, {"policy_latent", latent},
                {"only_positive_rewards", only_positive}, {"reward_weights", weights},
-               {"imitation", imitation}, {"imitation_iterations", imitation_iterations}, {"expert_share", expert_share},
+               {"imitation", imitation}, {"imitation_iterations", imitation_iterations},
+               {"imitation_hold", imitation_hold}, {"expert_share", expert_share},
                {"expert_mix", expert_mix}, {"expert_iterations", expert_iterations},
                {"expert_replan", expert_replan},
                {"commands", commands}, {"disturbances", disturbances}};
