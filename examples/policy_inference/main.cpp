@@ -8,7 +8,10 @@
 // created, written to DIR/cmoe_official.json and DIR/cmoe_official.cmoe, and loaded back from
 // both; the outputs must be bit-identical. Then: one observation through the policy (action
 // mean and gate weights) and the batch-1 latency over 20000 calls.
-#include <cmoe/cmoe.hpp>
+#include <cmoe/core.hpp>
+#include <cmoe/io.hpp>
+#include <cmoe/policy.hpp>
+#include <cmoe/version.hpp>
 
 #include <algorithm>
 #include <chrono>

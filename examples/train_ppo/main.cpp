@@ -3,7 +3,8 @@
 // training against any cmoe::VecEnv: replace the environment, keep the loop.
 //
 //     train_ppo [cmoe|vanilla_moe|base] [iterations] [output.cmoe]
-#include <cmoe/cmoe.hpp>
+#include <cmoe/io.hpp>
+#include <cmoe/rl.hpp>
 
 #include <cstdio>
 #include <cstdlib>

@@ -10,6 +10,7 @@
 #include "cmoe/sim/adapter.hpp"
 #include "cmoe/sim/adapter_checks.hpp"
 #include "cmoe/sim/benchmark.hpp"
+#include "cmoe/sim/benchmark_report.hpp"
 #include "cmoe/sim/gait_expert.hpp"
 #include "cmoe/sim/kinematic_harness.hpp"
 #include "cmoe/sim/leg_kinematics.hpp"

@@ -17,11 +17,14 @@
 ///   auto make = [&](Index t) { return model_controller(model, batch, {}, rec.gates(t)); };
 ///   run_benchmark(c, make, {}, rec.observer());
 ///   GateLog g = rec.log();
+///
+/// (`model_controller` and `run_benchmark` are sim/benchmark.hpp's; this header needs only the
+/// report's types, sim/benchmark_report.hpp.)
 
 #include "cmoe/analysis/specialisation.hpp"
 #include "cmoe/core/status.hpp"
 #include "cmoe/core/types.hpp"
-#include "cmoe/sim/benchmark.hpp"
+#include "cmoe/sim/benchmark_report.hpp"
 #include "cmoe/terrain/generators.hpp"
 
 #include <algorithm>   // sort

@@ -16,7 +16,7 @@
 /// r mod runway_variants.)
 
 #include "cmoe/io/document.hpp"
-#include "cmoe/sim/benchmark.hpp"
+#include "cmoe/sim/benchmark_report.hpp"
 
 #include <cstdio>  // snprintf
 #include <string>  // string

@@ -29,11 +29,15 @@
 /// thread's controller acted for it and in which column): with `model_controller`'s gate
 /// output it records gate activations per step (analysis/gate_recording.hpp). `run_course`
 /// runs the same on a mixed course (`make_course`; the paper's `paper_mixed_course()`).
+///
+/// The configuration and the report's types are in sim/benchmark_report.hpp, for code that
+/// only reads or writes reports.
 
 #include "cmoe/core/rng.hpp"
 #include "cmoe/core/status.hpp"
 #include "cmoe/core/types.hpp"
 #include "cmoe/policy/actor_critic.hpp"
+#include "cmoe/sim/benchmark_report.hpp"
 #include "cmoe/sim/kinematic_harness.hpp"
 #include "cmoe/sim/locomotion_task.hpp"
 #include "cmoe/sim/scripted_gait.hpp"
@@ -49,84 +53,6 @@
 #include <vector>      // vector
 
 namespace cmoe {
-
-/// The Wilson score interval of k successes in n trials at normal quantile z (1.96: 95 %).
-struct Interval {
-  double low = 0, high = 0;
-};
-inline Interval wilson_interval(Index k, Index n, double z = 1.959963984540054) noexcept {
-  if (n <= 0) return {0.0, 1.0};
-  const double nn = static_cast<double>(n), p = static_cast<double>(k) / nn, z2 = z * z;
-  const double centre = (p + z2 / (2 * nn)) / (1 + z2 / nn);
-  const double half = z * std::sqrt(p * (1 - p) / nn + z2 / (4 * nn * nn)) / (1 + z2 / nn);
-  return {std::max(0.0, centre - half), std::min(1.0, centre + half)};
-}
-
-struct BenchmarkConfig {
-  std::vector<TerrainType> terrains{std::begin(kPaperTerrains), std::end(kPaperTerrains)};
-  double difficulty = 0.5;   ///< every runway's
-  Index robots = 500;        ///< per terrain
-  Index runway_variants = 10;  ///< runways per terrain the robots are spread over
-  double speed = 0.8;        ///< forward command (m/s)
-  double seconds = 20.0;
-  double spawn_x = 1.0;      ///< on the 2 m start platform (m)
-  double spawn_spread_y = 0.5;  ///< U(+-spread / 2) around the runway's centre line (m)
-  bool observation_noise = true;
-  bool height_noise = true;
-  bool randomization = false;  ///< pushes, disturbances, gain factors off by default
-  bool leaving_runway_fails = true;
-  double tilt_limit = 1.0;
-  double success_progress = 0.5;  ///< fraction of speed x seconds a success must cover
-  Index threads = 1;
-  std::uint64_t seed = 1;
-};
-
-inline Status validate(const BenchmarkConfig& c) {
-  if (c.terrains.empty()) return make_error(ErrorCode::InvalidArgument, "terrains", "at least one", "none");
-  if (c.robots < 1 || c.robots > (Index(1) << 20))
-    return make_error(ErrorCode::OutOfRange, "robots", "in [1, 2^20]", std::to_string(c.robots));
-  if (c.runway_variants < 1 || c.runway_variants > 10000)
-    return make_error(ErrorCode::OutOfRange, "runway_variants", "in [1, 10000]", std::to_string(c.runway_variants));
-  if (!(c.difficulty >= 0 && c.difficulty <= 1))
-    return make_error(ErrorCode::OutOfRange, "difficulty", "in [0, 1]", std::to_string(c.difficulty));
-  if (!(c.seconds > 0 && c.seconds <= 3600) || !std::isfinite(c.speed))
-    return make_error(ErrorCode::OutOfRange, "seconds/speed", "seconds in (0, 3600], finite speed", "invalid");
-  if (!(c.tilt_limit > 0 && c.tilt_limit <= 3.2))
-    return make_error(ErrorCode::OutOfRange, "tilt_limit", "in (0, pi]", std::to_string(c.tilt_limit));
-  if (c.threads < 1 || c.threads > 256)
-    return make_error(ErrorCode::OutOfRange, "threads", "in [1, 256]", std::to_string(c.threads));
-  if (!(c.success_progress >= 0 && c.success_progress <= 1))
-    return make_error(ErrorCode::OutOfRange, "success_progress", "in [0, 1]", std::to_string(c.success_progress));
-  return {};
-}
-
-/// One robot's episode.
-struct EpisodeRecord {
-  Index robot = 0, runway = 0;  ///< its index, and the runway variant it walked
-  bool success = false, left_runway = false;
-  EpisodeEnd end = EpisodeEnd::None;
-  double progress = 0;          ///< forward progress (m)
-  double seconds = 0;           ///< how long it lasted (s)
-};
-
-/// The result on one terrain.
-struct TerrainResult {
-  TerrainType terrain = TerrainType::Flat;
-  std::string name;  ///< what the tables call it: the terrain's name, or a course's
-  Index robots = 0, successes = 0;
-  double success_rate = 0;
-  Interval success_ci;
-  double mean_distance = 0, distance_std = 0;  ///< forward progress (m)
-  double mean_speed = 0;                       ///< progress / time walked (m/s)
-  std::array<Index, 5> ends{};                 ///< episodes by EpisodeEnd (TimeOut = lasted)
-  Index left_runway = 0;
-  std::vector<EpisodeRecord> episodes;         ///< every robot's, in robot order
-};
-
-struct BenchmarkReport {
-  BenchmarkConfig config;
-  std::vector<TerrainResult> terrains;
-};
 
 /// A batch controller: actions (n_actions x B) for actor observations (n_obs x B).
 using BatchController = std::function<void(const Matrix<float>& obs, Matrix<float>& actions)>;
@@ -154,21 +80,6 @@ inline BatchController zero_controller() {
 /// Builds the adapter a robot walks one runway in (called from the benchmark's threads).
 template <class A>
 using AdapterMaker = std::function<A(const std::shared_ptr<const Heightfield>& runway)>;
-
-/// One robot after one policy step, as a benchmark observer sees it.
-struct BenchmarkStep {
-  Index terrain_index = 0;  ///< into the run's terrains (0 for a course)
-  Index robot = 0;          ///< the benchmark's robot index
-  Index thread = 0;         ///< the thread that stepped it (the one whose controller acted)
-  Index column = 0;         ///< its column in that controller's batch
-  Index step = 0;           ///< policy steps into the episode (1: after the first)
-  double time = 0;          ///< episode time (s)
-  Eigen::Vector3d position = Eigen::Vector3d::Zero();  ///< base, world (m)
-  double progress = 0;      ///< forward progress (m)
-};
-/// Called after every policy step of every robot still walking, from the benchmark's threads
-/// (concurrently: keep per-thread state, `BenchmarkStep::thread`).
-using BenchmarkObserver = std::function<void(const BenchmarkStep&)>;
 
 namespace detail {
 // one terrain's robots, start to end, each in an adapter from `make_adapter`;
@@ -373,22 +284,6 @@ inline Result<BenchmarkReport> run_benchmark(const BenchmarkConfig& c, const std
   return rep;
 }
 
-/// The segment of a course under world x, from the segments' starts (0 before the second's).
-inline Index course_segment_at(const std::vector<double>& segment_x, double x) noexcept {
-  Index k = 0;
-  for (std::size_t i = 1; i < segment_x.size(); ++i)
-    if (x >= segment_x[i]) k = static_cast<Index>(i);
-  return k;
-}
-
-/// A mixed course and where its segments start.
-struct CourseRun {
-  TerrainResult result;            ///< named "course"; BenchmarkConfig::terrains is not used
-  std::vector<double> segment_x;   ///< each segment's start along x (m)
-  /// The segment under world x (0 before the second's start).
-  Index segment_at(double x) const noexcept { return course_segment_at(segment_x, x); }
-};
-
 /// The benchmark's robots on a course of segments (make_course; the paper's mixed course is
 /// `paper_mixed_course()`), `c.runway_variants` draws of it; everything else as run_benchmark.
 /// The robots start at `c.spawn_x`, on the first segment's platform.
@@ -451,50 +346,6 @@ Result<BenchmarkReport> run_benchmark_scripted_on(const BenchmarkConfig& c, cons
     rep.terrains.push_back(detail::run_terrain<A>(c, robot, make_adapter, c.terrains[i], static_cast<Index>(i), {},
                                                   detail::TerrainRunOptions{&gait, nullptr, {}, {}}));
   return rep;
-}
-
-/// How two runs of the same benchmark agree, terrain by terrain and robot by robot.
-struct BenchmarkAgreement {
-  TerrainType terrain = TerrainType::Flat;
-  Index robots = 0;
-  Index same_outcome = 0;         ///< both succeeded or both failed
-  Index both_succeeded = 0, only_first = 0, only_second = 0;
-  double mean_progress_first = 0, mean_progress_second = 0;
-  double mean_abs_progress_difference = 0;  ///< mean over robots of |progress_1 - progress_2| (m)
-};
-
-/// Robot-by-robot agreement of two reports over the same config (errors: different terrains
-/// or robot counts).
-inline Result<std::vector<BenchmarkAgreement>> compare_benchmarks(const BenchmarkReport& a, const BenchmarkReport& b) {
-  if (a.terrains.size() != b.terrains.size())
-    return make_error(ErrorCode::InvalidArgument, "terrains", std::to_string(a.terrains.size()), std::to_string(b.terrains.size()));
-  std::vector<BenchmarkAgreement> out;
-  for (std::size_t t = 0; t < a.terrains.size(); ++t) {
-    const TerrainResult &x = a.terrains[t], &y = b.terrains[t];
-    if (x.terrain != y.terrain || x.episodes.size() != y.episodes.size() || x.episodes.empty())
-      return make_error(ErrorCode::InvalidArgument, "terrains[" + std::to_string(t) + "]", "the same terrain and robots",
-                        std::string(to_string(x.terrain)) + " x " + std::to_string(x.episodes.size()) + " against " +
-                            to_string(y.terrain) + " x " + std::to_string(y.episodes.size()));
-    BenchmarkAgreement g;
-    g.terrain = x.terrain;
-    g.robots = static_cast<Index>(x.episodes.size());
-    for (std::size_t r = 0; r < x.episodes.size(); ++r) {
-      const EpisodeRecord &e = x.episodes[r], &f = y.episodes[r];
-      g.same_outcome += e.success == f.success ? 1 : 0;
-      g.both_succeeded += e.success && f.success ? 1 : 0;
-      g.only_first += e.success && !f.success ? 1 : 0;
-      g.only_second += !e.success && f.success ? 1 : 0;
-      g.mean_progress_first += e.progress;
-      g.mean_progress_second += f.progress;
-      g.mean_abs_progress_difference += std::abs(e.progress - f.progress);
-    }
-    const double n = static_cast<double>(g.robots);
-    g.mean_progress_first /= n;
-    g.mean_progress_second /= n;
-    g.mean_abs_progress_difference /= n;
-    out.push_back(g);
-  }
-  return out;
 }
 
 }  // namespace cmoe
