@@ -4,10 +4,11 @@
 /// \file
 /// The benchmark's configuration and results, without the runner: what a report holds
 /// (`BenchmarkReport`: per terrain the success rate with its Wilson interval, the distances and
-/// every robot's episode), what an observer sees (`BenchmarkStep`) and how two reports agree
-/// robot by robot (`compare_benchmarks`). For code that reads, writes or compares reports
-/// (io/benchmark_formats.hpp, analysis/gate_recording.hpp) without compiling the harness;
-/// sim/benchmark.hpp runs the benchmark and includes this header.
+/// every robot's episode; `CourseRun` for a mixed course), what an observer sees
+/// (`BenchmarkStep`) and how two reports agree robot by robot (`compare_benchmarks`). For
+/// code that reads, writes or compares reports (io/benchmark_formats.hpp,
+/// analysis/gate_recording.hpp) without compiling the harness; sim/benchmark.hpp runs the
+/// benchmark and includes this header.
 
 #include "cmoe/core/status.hpp"
 #include "cmoe/core/types.hpp"
