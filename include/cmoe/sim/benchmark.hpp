@@ -43,8 +43,8 @@
 #include "cmoe/sim/scripted_gait.hpp"
 #include "cmoe/terrain/generators.hpp"
 
-#include <array>       // array
-#include <cmath>       // sqrt
+#include <algorithm>   // max
+#include <cmath>       // sqrt, abs
 #include <functional>  // function
 #include <memory>      // shared_ptr
 #include <string>      // string
