@@ -43,7 +43,7 @@
 #include "cmoe/sim/scripted_gait.hpp"
 #include "cmoe/terrain/generators.hpp"
 
-#include <algorithm>   // max
+#include <algorithm>   // max, min
 #include <cmath>       // sqrt, abs
 #include <functional>  // function
 #include <memory>      // shared_ptr
