@@ -16,6 +16,7 @@
 #include "cmoe/io.hpp"
 #include "cmoe/sim.hpp"
 #include "tool_bench_args.hpp"
+#include "tool_harness_args.hpp"
 #if defined(CMOE_TOOLS_HAVE_MUJOCO)
 #include "cmoe/sim/mujoco_adapter.hpp"
 #endif
@@ -40,8 +41,6 @@ int usage() {
   return 2;
 }
 
-using cmoe_tools::parse_number;
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -60,18 +59,11 @@ int main(int argc, char** argv) {
     else if (a == "--json" && i + 1 < argc) json_path = argv[++i];
     else if (a == "--harness" && i + 1 < argc) {
       const std::string kv = argv[++i];
-      const std::size_t eq = kv.find('=');
+      std::string name;
       double x = 0;
-      if (eq == std::string::npos || !parse_number(kv.c_str() + eq + 1, x)) {
-        std::fprintf(stderr, "--harness: expected NAME=VALUE, got '%s'\n", kv.c_str());
-        return 2;
-      }
-      if (const cmoe::Status s = cmoe::set_harness_parameter(hc, kv.substr(0, eq), x); !s) {
-        std::fprintf(stderr, "--harness: %s\n", s.message().c_str());
-        return 2;
-      }
+      if (!cmoe_tools::parse_harness_override(kv, hc, name, x)) return 2;
       overrides += (overrides.empty() ? "" : ", ") + kv;
-      override_list.emplace_back(kv.substr(0, eq), x);
+      override_list.emplace_back(name, x);
     }
     else if (a == "-h" || a == "--help") {
       usage();

@@ -17,10 +17,11 @@
 //
 //   cmoe_reward_probe [--episodes N] [--steps T] [--std S] [--seed S] [--terrain flat|...]
 //                     [--difficulty D] [--disturbances on|off] [--expert-replan restart|continue]
+//                     [--expert-lift-wait F]
 //
 // --disturbances off leaves out the random forces on the base and the pushes, and
-// --expert-replan sets how the expert takes up a plan the robot has left (cmoe_train's flags of
-// the same names).
+// --expert-replan sets how the expert takes up a plan the robot has left and --expert-lift-wait
+// whether its swing waits for the robot's foot (cmoe_train's flags of the same names).
 
 #include "cmoe/sim/gait_expert.hpp"
 #include "cmoe/sim/kinematic_harness.hpp"
@@ -46,7 +47,7 @@ struct Probe {
 int usage() {
   std::fprintf(stderr,
                "usage: cmoe_reward_probe [--episodes N] [--steps T] [--std S] [--seed S] [--terrain NAME] [--difficulty D]\n"
-               "         [--disturbances on|off] [--expert-replan restart|continue]\n");
+               "         [--disturbances on|off] [--expert-replan restart|continue] [--expert-lift-wait F]\n");
   return 2;
 }
 
@@ -54,7 +55,7 @@ int usage() {
 
 int main(int argc, char** argv) {
   using namespace cmoe;
-  double episodes = 64, max_steps = 500, std_dev = 0.5, seed = 3, difficulty = 0.0;
+  double episodes = 64, max_steps = 500, std_dev = 0.5, seed = 3, difficulty = 0.0, lift_wait = 0;
   std::string terrain_name = "flat", disturbances = "on", expert_replan = "restart";
   ExpertReplan replan = ExpertReplan::Restart;
   for (int i = 1; i < argc; ++i) {
@@ -67,6 +68,7 @@ int main(int argc, char** argv) {
     if (a == "--terrain" && i + 1 < argc) terrain_name = argv[++i];
     else if (a == "--disturbances" && i + 1 < argc) disturbances = argv[++i];
     else if (a == "--expert-replan" && i + 1 < argc) expert_replan = argv[++i];
+    else if (a == "--expert-lift-wait" && number(lift_wait)) {}
     else if (a == "--episodes" && number(episodes)) {}
     else if (a == "--steps" && number(max_steps)) {}
     else if (a == "--std" && number(std_dev)) {}
@@ -85,9 +87,9 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (!(episodes >= 1 && episodes <= 1e6 && max_steps >= 1 && max_steps <= 1e6 && std_dev >= 0 && std_dev <= 10 &&
-        difficulty >= 0 && difficulty <= 1 && seed >= 0) ||
+        difficulty >= 0 && difficulty <= 1 && seed >= 0 && lift_wait >= 0 && lift_wait < 0.5) ||
       (disturbances != "on" && disturbances != "off") || !expert_replan_from_string(expert_replan, replan)) {
-    std::fprintf(stderr, "--episodes, --steps: >= 1; --std in [0, 10]; --difficulty in [0, 1]; --seed >= 0;"
+    std::fprintf(stderr, "--episodes, --steps: >= 1; --std in [0, 10]; --difficulty in [0, 1]; --seed >= 0; --expert-lift-wait in [0, 0.5);"
                          " --disturbances: on or off; --expert-replan: restart or continue\n");
     return 2;
   }
@@ -119,6 +121,7 @@ int main(int argc, char** argv) {
     JointCommand held = JointCommand::zeros(12);
     GaitExpertConfig xc;
     xc.replan = replan;
+    xc.gait.lift_wait = lift_wait;
     GaitExpert<KinematicHarness> expert(xc);
     for (int e = 0; e < static_cast<int>(episodes); ++e) {
       EpisodeSpec sp;

@@ -12,7 +12,8 @@
 //              [--only-positive-rewards on|off] [--reward TERM=WEIGHT]...
 //              [--imitation COEF] [--imitation-iterations K] [--imitation-hold H] [--expert-share F]
 //              [--commands mixed|forward] [--expert-mix environments|actions] [--expert-iterations K]
-//              [--expert-replan continue|restart] [--disturbances on|off]
+//              [--expert-replan continue|restart] [--expert-lift-wait F] [--disturbances on|off]
+//              [--harness NAME=VALUE]...
 //
 // --size small (the default) is the configuration for a 2-core machine (see small_config);
 // --size official is the authors' sizes and settings. The flags after --quiet override either.
@@ -30,12 +31,18 @@
 // noise (DAgger's mixture policy, rl/runner.hpp); the states visited stay near a walk.
 // --expert-replan: where the robot has left the gait's plan, the gait starts from the
 // beginning (restart, the default) or takes the plan up again keeping its stepping phase
-// (continue; sim/gait_expert.hpp). Not in the
+// (continue; sim/gait_expert.hpp). --expert-lift-wait F (0 by default: off) holds the gait's
+// swing clock at the share F of a swing whose foot the robot has not lifted, until it does
+// (ScriptedGaitConfig::lift_wait): the labels keep asking for the same foot instead of moving
+// on to the other one while the robot stands. Not in the
 // paper: the harness's own shortcut to walking on 2 cores (docs/results.md). --commands
 // forward draws only the hard commands (straight ahead, 0.3-1 m/s), which the gait's walk
 // ahead matches. --disturbances off trains without the random forces on the base and the
 // pushes (the rest of the randomisation stays): the scripted gait has no balance feedback, and
 // under them its labels topple the robot (docs/results.md); the benchmark runs without them.
+// --harness NAME=VALUE sets a parameter of the harness the environments run (as cmoe_benchmark's
+// flag of the same name; recorded in the metadata), e.g. slip_tolerance=0.02: feet on the
+// ground do not slide where the legs disagree by less than 2 cm (docs/results.md).
 //
 // Writes DIR/log.csv (one row per iteration: the reward, the terrain level and the update's
 // losses, for tools/plot_analysis.py --training), DIR/checkpoint.cmoe every K iterations and at
@@ -54,6 +61,7 @@
 #include "cmoe/rl/runner.hpp"
 #include "cmoe/sim/vec_env.hpp"
 #include "tool_args.hpp"
+#include "tool_harness_args.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -85,7 +93,8 @@ int usage() {
                "         [--only-positive-rewards on|off] [--reward TERM=WEIGHT]...\n"
                "         [--imitation COEF] [--imitation-iterations K] [--imitation-hold H] [--expert-share F]\n"
                "         [--commands mixed|forward] [--expert-mix environments|actions] [--expert-iterations K]\n"
-               "         [--expert-replan continue|restart] [--disturbances on|off]\n");
+               "         [--expert-replan continue|restart] [--expert-lift-wait F] [--disturbances on|off]\n"
+               "         [--harness NAME=VALUE]...\n");
   return 2;
 }
 
@@ -144,10 +153,12 @@ int main(int argc, char** argv) {
   double envs = 256, iterations = 500, steps = 24, threads = 2, seed = 1, every = 25;
   const double unset = std::numeric_limits<double>::quiet_NaN();
   double init_std = unset, epochs = unset, lr = unset, imitation = 0, imitation_iterations = unset, expert_share = 0, entropy_coef = unset;
-  double expert_iterations = unset, imitation_hold = 0;
+  double expert_iterations = unset, imitation_hold = 0, lift_wait = 0;
   std::vector<cmoe::Index> actor_hidden, critic_hidden;
   std::vector<std::pair<cmoe::RewardTerm, double>> reward_weights;  // --reward, in order
   bool quiet = false, fixed_std = false;
+  cmoe::HarnessConfig harness;
+  nlohmann::json harness_overrides = nlohmann::json::object();
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto number = [&](double& v) {
@@ -162,6 +173,13 @@ int main(int argc, char** argv) {
     else if (a == "--quiet") quiet = true;
     else if (a == "--fixed-std") fixed_std = true;
     else if (a == "--only-positive-rewards" && i + 1 < argc) positive = argv[++i];
+    else if (a == "--harness" && i + 1 < argc) {
+      // NAME=VALUE: a HarnessConfig parameter (cmoe::set_harness_parameter's names)
+      std::string name;
+      double x = 0;
+      if (!cmoe_tools::parse_harness_override(argv[++i], harness, name, x)) return 2;
+      harness_overrides[name] = x;
+    }
     else if (a == "--reward" && i + 1 < argc) {
       // TERM=WEIGHT: the weight before the dt scaling, as in the paper's table
       const std::string kv = argv[++i];
@@ -185,6 +203,7 @@ int main(int argc, char** argv) {
     else if (a == "--expert-mix" && i + 1 < argc) expert_mix = argv[++i];
     else if (a == "--expert-iterations" && number(expert_iterations)) {}
     else if (a == "--expert-replan" && i + 1 < argc) expert_replan = argv[++i];
+    else if (a == "--expert-lift-wait" && number(lift_wait)) {}
     else if (a == "--entropy-coef" && number(entropy_coef)) {}
     else if (a == "--imitation-iterations" && number(imitation_iterations)) {}
     else if (a == "--imitation-hold" && number(imitation_hold)) {}
@@ -241,12 +260,12 @@ int main(int argc, char** argv) {
   if (std::isnan(imitation_iterations)) imitation_iterations = iterations;
   if (std::isnan(expert_iterations)) expert_iterations = imitation_iterations;
   if (!(imitation >= 0 && imitation <= 1e6) || !(imitation_iterations >= 1) || !(expert_iterations >= 1) ||
-      !(imitation_hold >= 0 && imitation_hold < imitation_iterations) ||
+      !(imitation_hold >= 0 && imitation_hold < imitation_iterations) || !(lift_wait >= 0 && lift_wait < 0.5) ||
       !(expert_share >= 0 && expert_share <= 1) || (expert_share > 0 && !(imitation > 0)) ||
       (expert_mix != "environments" && expert_mix != "actions") || !cmoe::expert_replan_from_string(expert_replan, replan) ||
       (commands != "mixed" && commands != "forward") ||
       (disturbances != "on" && disturbances != "off")) {
-    std::fprintf(stderr, "--imitation: in [0, 1e6]; --imitation-iterations, --expert-iterations: at least 1; --imitation-hold: in [0, --imitation-iterations); --expert-share: in [0, 1],"
+    std::fprintf(stderr, "--imitation: in [0, 1e6]; --imitation-iterations, --expert-iterations: at least 1; --imitation-hold: in [0, --imitation-iterations); --expert-lift-wait: in [0, 0.5); --expert-share: in [0, 1],"
                          " with --imitation; --expert-mix: environments or actions; --expert-replan: continue or restart; --commands: mixed or forward; --disturbances: on or off\n");
     return 2;
   }
@@ -282,12 +301,13 @@ int main(int argc, char** argv) {
   if (disturbances == "off") ec.task.randomization.disable_disturbances();
   ec.expert = imitation > 0;
   ec.expert_config.replan = replan;
+  ec.expert_config.gait.lift_wait = lift_wait;
   nlohmann::json weights = nlohmann::json::object();
   for (const auto& [t, w] : reward_weights) {
     ec.task.rewards.weight(t) = w;
     weights[cmoe::to_string(t)] = w;
   }
-  auto env = cmoe::make_harness_vec_env<float>(ec);
+  auto env = cmoe::make_harness_vec_env<float>(ec, harness);
   if (!env) {
     std::fprintf(stderr, "%s\n", env.error().message().c_str());
     return 2;
@@ -324,7 +344,7 @@ int main(int argc, char** argv) {
                {"imitation", imitation}, {"imitation_iterations", imitation_iterations},
                {"imitation_hold", imitation_hold}, {"expert_share", expert_share},
                {"expert_mix", expert_mix}, {"expert_iterations", expert_iterations},
-               {"expert_replan", expert_replan},
+               {"expert_replan", expert_replan}, {"expert_lift_wait", lift_wait}, {"harness", harness_overrides},
                {"commands", commands}, {"disturbances", disturbances}};
   if (!resume.empty()) {
     if (cmoe::Status s = cmoe::io::restore_checkpoint(resume, runner.value().ppo(), state); !s) {

@@ -2,8 +2,8 @@
 // The scripted gait as an imitation teacher: its label is the held target whose PD torque
 // averages the gait's torques over the step (checked against the gait's own commands, run
 // independently), its labels walk the task that a standing robot does not, it starts its gait
-// again where the robot left the plan, and an environment's expert follows the episode without
-// changing it.
+// again where the robot left the plan, with lift_wait its stepping phase waits for the robot's
+// foot, and an environment's expert follows the episode without changing it.
 
 #include "cmoe/rl/runner.hpp"
 #include "cmoe/sim/gait_expert.hpp"
@@ -114,6 +114,40 @@ TEST_CASE("the expert's labels walk the task, the zero action stands") {
   CHECK(x3.replans() >= 3);
   CHECK(x3.restarts() == x3.replans());
   CHECK(x1.replans() < x2.replans());
+}
+
+TEST_CASE("lift_wait: the expert's stepping phase waits for the robot's foot") {
+  // a robot that stands (the zero action) under an expert that keeps its phase (continue):
+  // by default the swing's clock runs on and a foot that never left the ground "lands" past
+  // half its swing, so the labels move on to the other foot; with lift_wait they keep asking
+  // for the same foot
+  GaitExpertConfig runs_on, waits;
+  runs_on.replan = waits.replan = ExpertReplan::Continue;
+  waits.gait.lift_wait = 0.2;
+  REQUIRE(validate(waits).ok());
+  Episode e1, e2, e3;
+  GaitExpert<KinematicHarness> x1(runs_on), x2(waits), x3(waits);
+  x1.reset(e1.sim);
+  x2.reset(e2.sim);
+  x3.reset(e3.sim);
+  const double d1 = drive(e1, x1, 250, false);  // 5 s
+  const double d2 = drive(e2, x2, 250, false);
+  MESSAGE("a standing robot, 5 s: the expert's landings " << x1.gait().steps() << " (unlifted "
+                                                           << x1.gait().unlifted_landings() << "), with lift_wait "
+                                                           << x2.gait().steps() << "; plans taken up " << x1.replans()
+                                                           << " and " << x2.replans() << " times");
+  CHECK(d1 == d2);  // the expert only follows
+  CHECK(x1.gait().unlifted_landings() >= 4);
+  CHECK(x1.gait().unlifted_landings() == x1.gait().steps());
+  CHECK(x2.gait().steps() == 0);
+  CHECK(x2.gait().unlifted_landings() == 0);
+  CHECK(x2.replans() < x1.replans());  // the plan holds while it waits
+  // the labels still walk: the first foot lifts, and the clock runs on from there
+  const double d3 = drive(e3, x3, 250, true);
+  MESSAGE("the labels with lift_wait, 5 s: " << d3 << " m, " << x3.gait().steps() << " steps");
+  CHECK(d3 > 1.5);
+  CHECK(x3.gait().steps() >= 8);
+  CHECK(x3.gait().unlifted_landings() == 0);
 }
 
 namespace {
@@ -252,6 +286,13 @@ TEST_CASE("expert configs out of range are refused") {
   x.replan_distance = 0.1;
   x.max_heading_error = std::nan("");
   CHECK_FALSE(validate(x).ok());
+  x.max_heading_error = 0.35;
+  for (const double w : {-0.1, 0.5, std::nan("")}) {
+    x.gait.lift_wait = w;
+    CHECK_FALSE(validate(x).ok());
+  }
+  x.gait.lift_wait = 0.25;
+  CHECK(validate(x).ok());
   CHECK(std::string(to_string(ExpertReplan::Continue)) == "continue");
   CHECK(std::string(to_string(ExpertReplan::Restart)) == "restart");
   ExpertReplan r = ExpertReplan::Restart;

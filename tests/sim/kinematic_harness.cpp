@@ -502,3 +502,52 @@ TEST_CASE("random joint targets: the pelvis moves continuously, a fall ends lyin
   CHECK(max_drop < 1e-9);
   CHECK(last_speed < 1e-6);
 }
+
+TEST_CASE("slip_tolerance: feet on the ground keep within it of their pins, and slide only beyond it") {
+  // small noisy targets around the default pose: the legs disagree in double support by
+  // millimetres to centimetres; with no tolerance the pins follow the feet (the feet slide),
+  // with one the disagreement below it is absorbed and what exceeds it slides
+  auto run = [](double tolerance, double& worst_offset) {
+    HarnessConfig hc;
+    hc.slip_tolerance = tolerance;
+    REQUIRE(validate(hc).ok());
+    KinematicHarness h(hc);
+    ResetSpec rs;
+    rs.x = 1.0;
+    rs.y = 1.5;
+    h.reset(rs);
+    Rng rng(8);
+    const Vector<double> q0 = default_pose(hc.robot);
+    Vector<double> q = q0;
+    worst_offset = 0;
+    for (int s = 0; s < 1000 && h.tip_angle() < 0.3; ++s) {
+      if (s % 4 == 0)
+        for (Index i = 0; i < 12; ++i) q(i) = q0(i) + rng.uniform(-0.04, 0.04);
+      h.set_joint_command(hold(h, q));
+      h.step();
+      for (int k = 0; k < 2; ++k) {
+        Eigen::Vector3d p;
+        Eigen::Matrix3d R;
+        if (h.foot_pin(k, p, R)) worst_offset = std::max(worst_offset, (h.foot(k).position - p).head<2>().norm());
+      }
+    }
+    return h.events().total_slip;
+  };
+  double off_free = 0, off_held = 0;
+  const double free = run(0.0, off_free), held = run(0.02, off_held);
+  MESSAGE("5 s of noisy targets: the feet slid " << free << " m (pins following), " << held
+                                                 << " m with a 2 cm tolerance; a foot off its pin by at most "
+                                                 << off_free << " and " << off_held << " m");
+  CHECK(free > 0.05);
+  CHECK(held < 0.25 * free);
+  CHECK(off_free < 1e-9);          // the pin is where the foot is
+  CHECK(off_held <= 0.02 + 1e-9);  // never further than the tolerance
+  CHECK(off_held > 0.002);         // (the disagreement is absorbed, not gone)
+  HarnessConfig bad;
+  for (const double t : {-0.01, 0.2, std::nan("")}) {
+    bad.slip_tolerance = t;
+    CHECK_FALSE(validate(bad).ok());
+  }
+  REQUIRE(set_harness_parameter(bad, "slip_tolerance", 0.03).ok());
+  CHECK(bad.slip_tolerance == 0.03);
+}

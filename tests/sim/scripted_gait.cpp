@@ -225,6 +225,10 @@ TEST_CASE("the terrain-aware gait walks rough flat, sloped and stairs-up runways
     CHECK(t.successes >= 3);  // (the walk on rough ground is chaotic: not an exact count)
     CHECK(t.mean_distance > 7.0);
     CHECK(t.ends[static_cast<std::size_t>(EpisodeEnd::TimeOut)] >= 3);  // walked the 20 s
+    // it gets there by steps of at most max_step (0.32 m), its feet sliding little
+    INFO(t.mean_footfalls << " footfalls, " << t.mean_slid << " m slid per robot");
+    CHECK(t.mean_footfalls * 0.32 > t.mean_distance);
+    CHECK(t.mean_slid < 0.1 * t.mean_distance);
   }
 }
 

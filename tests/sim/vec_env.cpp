@@ -10,6 +10,7 @@
 
 #include <doctest/doctest.h>
 
+#include <array>
 #include <cmath>
 
 using namespace cmoe;
@@ -212,7 +213,48 @@ TEST_CASE("the zero action fails stairs up, gaps and hurdles on the benchmark") 
   CHECK(j["terrains"][0]["episodes"]["progress"][7].get<double>() == rep.value().terrains[0].episodes[7].progress);
   CHECK(j["terrains"][0]["episodes"]["end"][7] == std::string(to_string(rep.value().terrains[0].episodes[7].end)));
   CHECK(j["config"]["robots"] == 40);
+  REQUIRE(j["terrains"][0]["episodes"]["footfalls"].size() == 40);
+  CHECK(j["terrains"][0]["episodes"]["slid"][7].get<double>() == rep.value().terrains[0].episodes[7].slid);
+  CHECK(j["terrains"][0]["mean_footfalls"].get<double>() == rep.value().terrains[0].mean_footfalls);
   CHECK(io::benchmark_table(rep.value()).find("hurdle") != std::string::npos);
+}
+
+namespace {
+// two feet whose contacts and positions a test sets
+struct ScriptedFeet {
+  std::array<FootContact, 2> f{};
+  FootContact foot(Index k) const { return f[static_cast<std::size_t>(k)]; }
+  void set(Index k, bool contact, double x) {
+    f[static_cast<std::size_t>(k)].contact = contact;
+    f[static_cast<std::size_t>(k)].position.x() = x;
+  }
+};
+}  // namespace
+
+TEST_CASE("the benchmark's feet: footfalls, and the distance feet on the ground moved forward") {
+  ScriptedFeet h;
+  h.set(0, true, 1.0);
+  h.set(1, true, 1.1);
+  detail::FeetTracker ft;
+  ft.start(h);
+  h.set(0, false, 1.05);  // foot 0 lifts and moves: no slide
+  h.set(1, true, 1.12);   // foot 1 slides 0.02 m
+  ft.observe(h);
+  h.set(0, false, 1.3);
+  ft.observe(h);
+  h.set(0, true, 1.32);  // lands (a footfall), moving as it lands: not slid
+  h.set(1, true, 1.09);  // slides back 0.03 m
+  ft.observe(h);
+  h.set(0, true, 1.35);  // slides 0.03 m
+  ft.observe(h);
+  CHECK(ft.footfalls == 1);
+  CHECK(ft.slid == doctest::Approx(0.02 - 0.03 + 0.03));
+  // a robot that stands still: its feet neither fall nor slide
+  detail::FeetTracker still;
+  still.start(h);
+  for (int i = 0; i < 5; ++i) still.observe(h);
+  CHECK(still.footfalls == 0);
+  CHECK(still.slid == 0.0);
 }
 
 TEST_CASE("the benchmark is deterministic per seed and refuses bad configs") {

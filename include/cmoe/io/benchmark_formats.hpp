@@ -8,9 +8,11 @@
 ///    "terrains": [{"terrain": "stairs_up", "robots": 500, "successes": 412,
 ///                  "success_rate": 0.824, "success_ci95": [0.788, 0.855],
 ///                  "mean_distance": 14.2, "distance_std": 3.1, "mean_speed": 0.71,
+///                  "mean_footfalls": 48.5, "mean_slid": 0.4,
 ///                  "ends": {"illegal_contact": 50, "tilt": 38, ...}, "left_runway": 0,
 ///                  "episodes": {"success": [...], "progress": [...], "seconds": [...],
-///                               "end": [...], "left_runway": [...]}}, ...]}
+///                               "end": [...], "left_runway": [...], "footfalls": [...],
+///                               "slid": [...]}}, ...]}
 ///
 /// ("episodes": every robot's, in robot order, as columns; robot r walked runway variant
 /// r mod runway_variants.)
@@ -48,13 +50,16 @@ inline Json benchmark_report_json(const BenchmarkReport& r) {
   for (const TerrainResult& t : r.terrains) {
     Json ends = Json::object();
     for (int e = 1; e < 5; ++e) ends[cmoe::to_string(static_cast<EpisodeEnd>(e))] = t.ends[static_cast<std::size_t>(e)];
-    Json success = Json::array(), progress = Json::array(), seconds = Json::array(), end = Json::array(), left = Json::array();
+    Json success = Json::array(), progress = Json::array(), seconds = Json::array(), end = Json::array(), left = Json::array(),
+         footfalls = Json::array(), slid = Json::array();
     for (const EpisodeRecord& e : t.episodes) {
       success.push_back(e.success);
       progress.push_back(e.progress);
       seconds.push_back(e.seconds);
       end.push_back(cmoe::to_string(e.end));
       left.push_back(e.left_runway);
+      footfalls.push_back(e.footfalls);
+      slid.push_back(e.slid);
     }
     terrains.push_back(Json{{"terrain", t.name.empty() ? std::string(cmoe::to_string(t.terrain)) : t.name},
                             {"robots", t.robots},
@@ -64,24 +69,29 @@ inline Json benchmark_report_json(const BenchmarkReport& r) {
                             {"mean_distance", t.mean_distance},
                             {"distance_std", t.distance_std},
                             {"mean_speed", t.mean_speed},
+                            {"mean_footfalls", t.mean_footfalls},
+                            {"mean_slid", t.mean_slid},
                             {"ends", ends},
                             {"left_runway", t.left_runway},
                             {"episodes", Json{{"success", success}, {"progress", progress}, {"seconds", seconds}, {"end", end},
-                                              {"left_runway", left}}}});
+                                              {"left_runway", left}, {"footfalls", footfalls}, {"slid", slid}}}});
   }
   return Json{{"config", benchmark_config_json(r.config)}, {"terrains", terrains}};
 }
 
-/// The paper-style table: terrain, success rate [95 % interval], mean distance, mean speed.
+/// The paper-style table: terrain, success rate [95 % interval], mean distance, mean speed,
+/// then how the robots got there (footfalls and the distance their feet slid, per robot) and
+/// how their episodes ended.
 inline std::string benchmark_table(const BenchmarkReport& r) {
   std::string s;
   char line[256];
-  std::snprintf(line, sizeof line, "%-12s %8s %17s %10s %9s %s\n", "terrain", "SR", "95% CI", "distance", "speed",
-                "ends (illegal/tilt/gap/time)");
+  std::snprintf(line, sizeof line, "%-12s %8s %17s %10s %9s %5s %7s %s\n", "terrain", "SR", "95% CI", "distance", "speed",
+                "steps", "slid", "ends (illegal/tilt/gap/time)");
   s += line;
   for (const TerrainResult& t : r.terrains) {
-    std::snprintf(line, sizeof line, "%-12s %8.3f   [%.3f, %.3f] %8.2f m %6.2f m/s %ld/%ld/%ld/%ld\n", (t.name.empty() ? std::string(cmoe::to_string(t.terrain)) : t.name).c_str(),
-                  t.success_rate, t.success_ci.low, t.success_ci.high, t.mean_distance, t.mean_speed,
+    std::snprintf(line, sizeof line, "%-12s %8.3f   [%.3f, %.3f] %8.2f m %6.2f m/s %5.1f %5.2f m %ld/%ld/%ld/%ld\n",
+                  (t.name.empty() ? std::string(cmoe::to_string(t.terrain)) : t.name).c_str(), t.success_rate,
+                  t.success_ci.low, t.success_ci.high, t.mean_distance, t.mean_speed, t.mean_footfalls, t.mean_slid,
                   static_cast<long>(t.ends[1]), static_cast<long>(t.ends[2]), static_cast<long>(t.ends[3]),
                   static_cast<long>(t.ends[4]));
     s += line;

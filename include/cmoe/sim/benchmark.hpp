@@ -44,6 +44,7 @@
 #include "cmoe/terrain/generators.hpp"
 
 #include <algorithm>   // max, min
+#include <array>       // array
 #include <cmath>       // sqrt, abs
 #include <functional>  // function
 #include <memory>      // shared_ptr
@@ -94,6 +95,35 @@ struct TerrainRunOptions {
   std::string name;
 };
 
+// one robot's feet, read before every physics step: its footfalls, and how far forward its
+// feet moved while they stayed on the ground
+struct FeetTracker {
+  std::array<bool, 2> down{{false, false}};
+  std::array<double, 2> x{{0.0, 0.0}};
+  Index footfalls = 0;
+  double slid = 0;  // summed over the feet
+
+  template <class A>
+  void start(const A& h) {
+    for (Index k = 0; k < 2; ++k) {
+      const FootContact f = h.foot(k);
+      down[static_cast<std::size_t>(k)] = f.contact;
+      x[static_cast<std::size_t>(k)] = f.position.x();
+    }
+  }
+  template <class A>
+  void observe(const A& h) {
+    for (Index k = 0; k < 2; ++k) {
+      const std::size_t j = static_cast<std::size_t>(k);
+      const FootContact f = h.foot(k);
+      if (f.contact && down[j]) slid += f.position.x() - x[j];
+      if (f.contact && !down[j]) ++footfalls;
+      down[j] = f.contact;
+      x[j] = f.position.x();
+    }
+  }
+};
+
 template <class A>
 TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robot, const AdapterMaker<A>& make_adapter,
                           TerrainType t, Index terrain_index, const std::function<BatchController(Index)>& controller_for,
@@ -121,6 +151,7 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
   const Index N = c.robots, T = std::min(c.threads, N);
   std::vector<double> progress(static_cast<std::size_t>(N), 0.0), walked(static_cast<std::size_t>(N), 0.0);
   std::vector<int> end(static_cast<std::size_t>(N), 0), left(static_cast<std::size_t>(N), 0);
+  std::vector<FeetTracker> feet(static_cast<std::size_t>(N));
   auto work = [&](Index thread, Index lo, Index hi) {
     const Index B = hi - lo;
     if (B <= 0) return;
@@ -145,6 +176,7 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
       sp.level = 0;
       sp.difficulty = c.difficulty;
       tasks.back().reset(sims.back(), sp, rngs.back());
+      feet[static_cast<std::size_t>(r)].start(sims.back());
       if constexpr (is_gait_model_v<A>) {
         if (gait) {
           gaits.emplace_back(*gait);
@@ -171,16 +203,24 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
         const std::size_t k = static_cast<std::size_t>(i), g = static_cast<std::size_t>(lo + i);
         if (!alive[k]) continue;
         StepOutcome out;
+        FeetTracker& ft = feet[g];
         if constexpr (is_gait_model_v<A>) {
           if (gait) {
             a.setZero();
             ScriptedGait& sg = gaits[k];
-            out = tasks[k].step_with_commands(sims[k], a, [&sg](const A& h, JointCommand& cmd) { sg.command(h, cmd); }, rngs[k]);
+            out = tasks[k].step_with_commands(
+                sims[k], a,
+                [&sg, &ft](const A& h, JointCommand& cmd) {
+                  ft.observe(h);
+                  sg.command(h, cmd);
+                },
+                rngs[k]);
           }
         }
         if (!gait) {
           for (Index j = 0; j < n_act; ++j) a(j) = actions.rows() == n_act ? static_cast<double>(actions(j, i)) : 0.0;
-          out = tasks[k].step(sims[k], a, rngs[k]);
+          // (the PD command as the action gives it: the feet are only read)
+          out = tasks[k].step_with_commands(sims[k], a, [&ft](const A& h, JointCommand&) { ft.observe(h); }, rngs[k]);
         }
         progress[g] = tasks[k].progress();
         walked[g] = tasks[k].episode_time();
@@ -213,7 +253,7 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
   for (Index th = 1; th < T; ++th) pool.emplace_back(work, th, th * chunk, std::min(N, (th + 1) * chunk));
   work(0, 0, std::min(N, chunk));
   for (auto& p : pool) p.join();
-  double sum = 0, sum2 = 0, speed = 0;
+  double sum = 0, sum2 = 0, speed = 0, footfalls = 0, slid = 0;
   res.episodes.resize(static_cast<std::size_t>(N));
   for (Index r = 0; r < N; ++r) {
     const std::size_t g = static_cast<std::size_t>(r);
@@ -227,6 +267,10 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
     e.end = static_cast<EpisodeEnd>(end[g]);
     e.progress = progress[g];
     e.seconds = walked[g];
+    e.footfalls = feet[g].footfalls;
+    e.slid = 0.5 * feet[g].slid;
+    footfalls += static_cast<double>(e.footfalls);
+    slid += e.slid;
     res.successes += ok ? 1 : 0;
     res.ends[static_cast<std::size_t>(end[g])] += 1;
     res.left_runway += left[g];
@@ -240,6 +284,8 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
   res.mean_distance = sum / n;
   res.distance_std = std::sqrt(std::max(0.0, sum2 / n - res.mean_distance * res.mean_distance));
   res.mean_speed = speed / n;
+  res.mean_footfalls = footfalls / n;
+  res.mean_slid = slid / n;
   return res;
 }
 

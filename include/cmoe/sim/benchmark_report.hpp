@@ -83,6 +83,12 @@ struct EpisodeRecord {
   EpisodeEnd end = EpisodeEnd::None;
   double progress = 0;          ///< forward progress (m)
   double seconds = 0;           ///< how long it lasted (s)
+  /// Feet put down after they had left the ground (touchdowns, read at the physics rate).
+  Index footfalls = 0;
+  /// How far forward the feet moved while on the ground, per foot (m): a robot that steps
+  /// slides little; one whose feet slide (the harness lets a foot on the ground follow its
+  /// leg where the two legs disagree) can make progress with few footfalls.
+  double slid = 0;
 };
 
 /// The result on one terrain.
@@ -94,6 +100,7 @@ struct TerrainResult {
   Interval success_ci;
   double mean_distance = 0, distance_std = 0;  ///< forward progress (m)
   double mean_speed = 0;                       ///< progress / time walked (m/s)
+  double mean_footfalls = 0, mean_slid = 0;    ///< per robot (EpisodeRecord)
   std::array<Index, 5> ends{};                 ///< episodes by EpisodeEnd (TimeOut = lasted)
   Index left_runway = 0;
   std::vector<EpisodeRecord> episodes;         ///< every robot's, in robot order

@@ -28,8 +28,11 @@
 /// stepping phase and footholds (ScriptedGait::replan()), and restarts only where the robot
 /// has turned more than `max_heading_error` from the gait's heading. Neither is a way back to
 /// the walk from every state: the gait has no balance feedback, and with either most policies
-/// trained on the labels shuffle rather than walk (docs/results.md). reset() after every
-/// episode start.
+/// trained on the labels shuffle rather than walk (docs/results.md). Under either, the
+/// gait's stepping phase runs on its clock: past half a swing, a swing foot the robot never
+/// lifted counts as landed where it stands, so at a robot that stands the labels move from
+/// one foot to the other. `gait.lift_wait` (ScriptedGaitConfig) makes the phase wait for the
+/// robot's foot instead. reset() after every episode start.
 
 #include "cmoe/core/status.hpp"
 #include "cmoe/core/types.hpp"

@@ -16,7 +16,9 @@
 ///      pinned foot's pose composed with the inverse of its leg's forward kinematics; in double
 ///      support, the two feet's answers blended by their load shares (the lever rule), which is
 ///      how the closed chain is resolved (what the blend cannot reconcile slides the feet, and is
-///      reported as slip). The blend's weight moves from one leg to the other over at least
+///      reported as slip; with `slip_tolerance`, a pinned foot stays within it of its pin, the
+///      joints' compliance, and only what exceeds it slides). The blend's weight moves from
+///      one leg to the other over at least
 ///      `shift_time`, and a foot lifts off only once the weight has left its leg, so the pelvis
 ///      does not jump between legs that disagree. A free foot follows from its leg's
 ///      kinematics. Base velocities are finite differences of the pelvis pose.
@@ -115,6 +117,14 @@ struct HarnessConfig {
   /// weight has left its leg, so the pelvis never jumps between legs that disagree (0: the
   /// weight follows the load shares at once).
   double shift_time = 0.05;
+  /// A pinned foot's pin follows its foot sideways only by what the foot is off the pin beyond
+  /// this (m): below it, the legs' disagreement in double support is absorbed, as the joints'
+  /// compliance would absorb it, and the foot does not slide. 0 (the default): the pin follows
+  /// the foot at once, so that feet on the ground slide wherever the legs disagree, and a
+  /// policy can move forward that way without steps (policies trained so did). 0.02 stops
+  /// that and keeps the scripted gait's rates, but a robot standing at the default pose then
+  /// lifts a foot and puts it down about 2.5 times a second (docs/results.md).
+  double slip_tolerance = 0.0;
   double acceleration_filter = 0.2;  ///< low-pass weight per step of the CoM acceleration
   double max_acceleration = 6.0;     ///< the CoM acceleration the ZMP reads is capped at this (m/s^2)
   double thigh_radius = 0.05, shank_radius = 0.035, pelvis_radius = 0.08;
@@ -156,6 +166,8 @@ inline Status validate(const HarnessConfig& c) {
     return make_error(ErrorCode::OutOfRange, "support_margin_x/y", "in [0, 1)", "outside");
   if (!(c.shift_time >= 0 && c.shift_time < 10))
     return make_error(ErrorCode::OutOfRange, "shift_time", "in [0, 10) (0: off)", std::to_string(c.shift_time));
+  if (!(c.slip_tolerance >= 0 && c.slip_tolerance <= 0.1))
+    return make_error(ErrorCode::OutOfRange, "slip_tolerance", "in [0, 0.1] m (0: off)", std::to_string(c.slip_tolerance));
   if (c.trip_depth < c.climb_tolerance)
     return make_error(ErrorCode::OutOfRange, "trip_depth", ">= climb_tolerance", std::to_string(c.trip_depth));
   if (!(c.acceleration_filter <= 1.0))
@@ -191,6 +203,7 @@ inline Status set_harness_parameter(HarnessConfig& c, const std::string& name, d
                                                     {"settle_time", &c.settle_time},
                                                     {"blend_time", &c.blend_time},
                                                     {"shift_time", &c.shift_time},
+                                                    {"slip_tolerance", &c.slip_tolerance},
                                                     {"acceleration_filter", &c.acceleration_filter},
                                                     {"max_acceleration", &c.max_acceleration},
                                                     {"thigh_radius", &c.thigh_radius},
@@ -859,10 +872,9 @@ class KinematicHarness {
         // what the blend of two disagreeing legs moves a pinned foot sideways is slip; the pin
         // follows it. Upwards the foot is lifting (released in update_support_phase); the pin
         // itself never rises or sinks.
-        const double slip = (p - pin.p).head<2>().norm();
+        const double slip = follow_sideways(pin, p);
         events_.max_slip = std::max(events_.max_slip, slip);
         events_.total_slip += slip;
-        pin.p.head<2>() = p.head<2>();
       }
     }
   }
@@ -962,8 +974,21 @@ class KinematicHarness {
       // a pinned foot follows its leg sideways (not counted as slip: the hand-over moved the
       // base); it does not rise or sink with it, nor turn: the disagreement of the two legs
       // stays a lift (released by lift_height), it is not written into where the foot rests
-      if (pin_[k].active) pin_[k].p.head<2>() = foot_p_[k].head<2>();
+      if (pin_[k].active) (void)follow_sideways(pin_[k], foot_p_[k]);
     }
+  }
+  // the pin follows the foot at p sideways (beyond slip_tolerance); how far it moved (m)
+  double follow_sideways(Pin& pin, const Eigen::Vector3d& p) const {
+    if (!(c_.slip_tolerance > 0)) {
+      const double moved = (p - pin.p).head<2>().norm();
+      pin.p.head<2>() = p.head<2>();
+      return moved;
+    }
+    const Eigen::Vector2d off = (p - pin.p).head<2>();
+    const double n = off.norm(), moved = n - c_.slip_tolerance;
+    if (!(moved > 0)) return 0.0;
+    pin.p.head<2>() += off * (moved / n);
+    return moved;
   }
 
   void update_contacts() {

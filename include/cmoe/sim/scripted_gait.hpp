@@ -89,6 +89,13 @@ struct ScriptedGaitConfig {
   double min_step = 0.08;         ///< the aware search's step range, foothold to foothold (m):
   double max_step = 0.32;         ///< up to a 0.30 m stair tread (one foot on each tread)
   double level_tolerance = 0.03;  ///< ground under a foothold's sole spread at most this (m)
+  /// A swing foot still on the ground at this share of its swing holds the swing's clock, and
+  /// the pelvis's plan with it, until the foot lifts: the stepping phase then follows the feet
+  /// (a robot that does not lift the foot is asked to lift the same foot until it does). 0, the
+  /// default: the clock runs on, and past half the swing a foot that never lifted counts as
+  /// landed where it stands, so the phase moves on to the other foot whether the robot stepped
+  /// or not (unlifted_landings()). A gait that drives the robot itself lifts its feet in time.
+  double lift_wait = 0.0;
 };
 
 inline Status validate(const ScriptedGaitConfig& c) {
@@ -111,6 +118,8 @@ inline Status validate(const ScriptedGaitConfig& c) {
     return make_error(ErrorCode::OutOfRange, "min_step/max_step", "0 < min_step <= step_length <= max_step < 0.5", "not");
   if (c.terrain_aware && !(c.level_tolerance > 0 && c.level_tolerance < 0.2))
     return make_error(ErrorCode::OutOfRange, "level_tolerance", "in (0, 0.2)", std::to_string(c.level_tolerance));
+  if (!(c.lift_wait >= 0 && c.lift_wait < 0.5))
+    return make_error(ErrorCode::OutOfRange, "lift_wait", "in [0, 0.5)", std::to_string(c.lift_wait));
   if (!(c.inset >= 0 && c.inset < c.step_width))
     return make_error(ErrorCode::OutOfRange, "inset", "in [0, step_width)", std::to_string(c.inset));
   return {};
@@ -193,6 +202,8 @@ class ScriptedGait {
     t_ = 0;
     elapsed_ = 0;
     steps_ = 0;
+    unlifted_ = 0;
+    lifted_ = false;
     stance_ = 0;  // the first single support is on the left foot
     phase_ = Phase::Double;
     drift_.setZero();
@@ -208,11 +219,19 @@ class ScriptedGait {
   void command(const Sim& h, JointCommand& cmd) {
     if (cmd.size() != 12) cmd = JointCommand::zeros(12);
     const double dt = h.physics_dt();
-    t_ += dt;
     elapsed_ += dt;
+    if (phase_ == Phase::Single) {
+      const bool grounded = h.foot(1 - stance_).contact;
+      lifted_ = lifted_ || !grounded;
+      // lift_wait: the clock holds while the swing foot has not yet left the ground
+      if (!(c_.lift_wait > 0 && !lifted_ && t_ + dt > c_.lift_wait * T_)) t_ += dt;
+    } else {
+      t_ += dt;
+    }
     if (phase_ == Phase::Double) {
       if (t_ >= T_) begin_single_support(h);
     } else if (h.foot(1 - stance_).contact && t_ > 0.5 * T_) {
+      if (!lifted_) ++unlifted_;
       const double z_before = pelvis_at(t_, elapsed_).z();  // the single support's plan
       const int o = 1 - stance_;
       const Eigen::Vector3d f = to_heading(h.foot(o).position);
@@ -275,6 +294,9 @@ class ScriptedGait {
   Eigen::Vector3d foothold() const { return from_heading(target_.p); }
   /// Steps taken (landings) since reset.
   Index steps() const noexcept { return steps_; }
+  /// Of those, the landings of a swing foot that had not left the ground since its single
+  /// support began (the robot did not step; see `lift_wait`).
+  Index unlifted_landings() const noexcept { return unlifted_; }
   /// The heading it walks along (world yaw, rad): the robot's at reset.
   double heading() const noexcept { return yaw_; }
 
@@ -485,6 +507,7 @@ class ScriptedGait {
     phase_ = Phase::Single;
     t_ = 0;
     T_ = Tss_;
+    lifted_ = false;
     const int o = 1 - stance_;
     lift_ = to_heading(h.foot(o).position);
     // clearance: over the levels the foot left and aims for
@@ -701,7 +724,8 @@ class ScriptedGait {
   Eigen::Matrix3d actual_R_ = Eigen::Matrix3d::Identity();
   Phase phase_ = Phase::Double;
   int stance_ = 0;
-  Index steps_ = 0;
+  Index steps_ = 0, unlifted_ = 0;
+  bool lifted_ = false;             ///< the swing foot has left the ground in this single support
   std::array<Foothold, 2> hold_{};  ///< where the feet stand (the swing foot: where it left)
   Foothold target_;                 ///< the swing foot's next foothold
   Eigen::Vector3d lift_ = Eigen::Vector3d::Zero();  ///< the swing foot where it lifted
