@@ -87,10 +87,17 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (!(episodes >= 1 && episodes <= 1e6 && max_steps >= 1 && max_steps <= 1e6 && std_dev >= 0 && std_dev <= 10 &&
-        difficulty >= 0 && difficulty <= 1 && seed >= 0 && lift_wait >= 0 && lift_wait < 0.5) ||
+        difficulty >= 0 && difficulty <= 1 && seed >= 0) ||
       (disturbances != "on" && disturbances != "off") || !expert_replan_from_string(expert_replan, replan)) {
-    std::fprintf(stderr, "--episodes, --steps: >= 1; --std in [0, 10]; --difficulty in [0, 1]; --seed >= 0; --expert-lift-wait in [0, 0.5);"
+    std::fprintf(stderr, "--episodes, --steps: >= 1; --std in [0, 10]; --difficulty in [0, 1]; --seed >= 0;"
                          " --disturbances: on or off; --expert-replan: restart or continue\n");
+    return 2;
+  }
+  GaitExpertConfig xc;
+  xc.replan = replan;
+  xc.gait.lift_wait = lift_wait;
+  if (Status s = validate(xc); !s) {
+    std::fprintf(stderr, "--expert-lift-wait: %s\n", s.message().c_str());
     return 2;
   }
   Rng terrain_rng(static_cast<std::uint64_t>(seed));
@@ -119,9 +126,6 @@ int main(int argc, char** argv) {
     Probe& p = probes[static_cast<std::size_t>(mode)];
     Vector<double> a = Vector<double>::Zero(12), q(12), qd(12);
     JointCommand held = JointCommand::zeros(12);
-    GaitExpertConfig xc;
-    xc.replan = replan;
-    xc.gait.lift_wait = lift_wait;
     GaitExpert<KinematicHarness> expert(xc);
     for (int e = 0; e < static_cast<int>(episodes); ++e) {
       EpisodeSpec sp;

@@ -260,12 +260,12 @@ int main(int argc, char** argv) {
   if (std::isnan(imitation_iterations)) imitation_iterations = iterations;
   if (std::isnan(expert_iterations)) expert_iterations = imitation_iterations;
   if (!(imitation >= 0 && imitation <= 1e6) || !(imitation_iterations >= 1) || !(expert_iterations >= 1) ||
-      !(imitation_hold >= 0 && imitation_hold < imitation_iterations) || !(lift_wait >= 0 && lift_wait < 0.5) ||
+      !(imitation_hold >= 0 && imitation_hold < imitation_iterations) ||
       !(expert_share >= 0 && expert_share <= 1) || (expert_share > 0 && !(imitation > 0)) ||
       (expert_mix != "environments" && expert_mix != "actions") || !cmoe::expert_replan_from_string(expert_replan, replan) ||
       (commands != "mixed" && commands != "forward") ||
       (disturbances != "on" && disturbances != "off")) {
-    std::fprintf(stderr, "--imitation: in [0, 1e6]; --imitation-iterations, --expert-iterations: at least 1; --imitation-hold: in [0, --imitation-iterations); --expert-lift-wait: in [0, 0.5); --expert-share: in [0, 1],"
+    std::fprintf(stderr, "--imitation: in [0, 1e6]; --imitation-iterations, --expert-iterations: at least 1; --imitation-hold: in [0, --imitation-iterations); --expert-share: in [0, 1],"
                          " with --imitation; --expert-mix: environments or actions; --expert-replan: continue or restart; --commands: mixed or forward; --disturbances: on or off\n");
     return 2;
   }
@@ -302,6 +302,10 @@ int main(int argc, char** argv) {
   ec.expert = imitation > 0;
   ec.expert_config.replan = replan;
   ec.expert_config.gait.lift_wait = lift_wait;
+  if (cmoe::Status s = cmoe::validate(ec.expert_config); !s) {  // (with or without --imitation)
+    std::fprintf(stderr, "--expert-lift-wait: %s\n", s.message().c_str());
+    return 2;
+  }
   nlohmann::json weights = nlohmann::json::object();
   for (const auto& [t, w] : reward_weights) {
     ec.task.rewards.weight(t) = w;
