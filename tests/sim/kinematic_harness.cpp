@@ -457,9 +457,10 @@ TEST_CASE("random joint targets: the pelvis moves continuously, a fall ends lyin
   // Policies explore with noisy targets; each leg then implies its own pelvis pose and the two
   // disagree by decimetres. Passing the pelvis from one leg's answer to the other's at once made
   // it jump (60-120 m/s between two 5 ms steps); the weight now shifts over shift_time.
-  auto worst_speed = [](double shift_time) {
+  auto worst_speed = [](double shift_time, double compliance) {
     HarnessConfig hc;
     hc.shift_time = shift_time;
+    hc.joint_compliance = compliance;
     Rng rng(5);
     double v = 0;
     for (int episode = 0; episode < 20; ++episode) {
@@ -480,9 +481,24 @@ TEST_CASE("random joint targets: the pelvis moves continuously, a fall ends lyin
     }
     return v;
   };
-  const double shifted = worst_speed(0.05), at_once = worst_speed(0.0);
+  // (the blend alone: with the feet taking the disagreement, as the shift was made for)
+  const double shifted = worst_speed(0.05, 0.0), at_once = worst_speed(0.0, 0.0);
   CHECK(shifted < 20.0);
   CHECK(at_once > 2.0 * shifted);  // the mechanism: without the shift the pelvis jumps
+  // with the joints closing the chain (the default) the pelvis moves as the legs move it: no
+  // faster than one leg with every joint at its velocity limit
+  {
+    KinematicHarness h;
+    const LegFrames& L = h.leg_frames(0);
+    double reach = 0;
+    for (std::size_t i = 0; i < 6; ++i)
+      reach += L.joint_axis[i].cross(-L.joint_point[i]).norm() * h.config().robot.joints[i].velocity_limit;
+    const double closed = worst_speed(0.05, 1.0);
+    MESSAGE("worst pelvis speed under random targets: " << closed << " m/s with the joints closing the chain, "
+                                                        << shifted << " m/s with the feet taking it; one leg at its limits: "
+                                                        << reach << " m/s");
+    CHECK(closed < reach);
+  }
 
   // pushed over: past recover_limit the tilt only grows until the body lies on the ground,
   // then it lies still (the tilt once chattered at its cap)
@@ -509,6 +525,7 @@ TEST_CASE("slip_tolerance: feet on the ground keep within it of their pins, and 
   // with one the disagreement below it is absorbed and what exceeds it slides
   auto run = [](double tolerance, double& worst_offset) {
     HarnessConfig hc;
+    hc.joint_compliance = 0.0;  // the feet take the legs' disagreement (see the next case)
     hc.slip_tolerance = tolerance;
     REQUIRE(validate(hc).ok());
     KinematicHarness h(hc);
@@ -550,4 +567,70 @@ TEST_CASE("slip_tolerance: feet on the ground keep within it of their pins, and 
   }
   REQUIRE(set_harness_parameter(bad, "slip_tolerance", 0.03).ok());
   CHECK(bad.slip_tolerance == 0.03);
+}
+
+TEST_CASE("joint_compliance: in double support the joints close the chain, the feet stay where they are") {
+  // the same noisy targets: with joint_compliance 0 the blend of two disagreeing legs slides the
+  // pinned feet; with 1 (the default) each leg's joints move so that its foot stays on its pin,
+  // the pelvis moves only as far as the legs reach, and the joint rates stay those of the motion
+  struct Run {
+    double slip = 0, worst_offset = 0, worst_rate = 0, worst_reach = 0;
+    Index touchdowns = 0;
+  };
+  auto run = [](double compliance) {
+    HarnessConfig hc;
+    hc.joint_compliance = compliance;
+    REQUIRE(validate(hc).ok());
+    KinematicHarness h(hc);
+    ResetSpec rs;
+    rs.x = 1.0;
+    rs.y = 1.5;
+    h.reset(rs);
+    Rng rng(8);
+    const Vector<double> q0 = default_pose(hc.robot);
+    Vector<double> q = q0, qd(12);
+    Run r;
+    for (int s = 0; s < 1000 && h.tip_angle() < 0.05; ++s) {
+      if (s % 4 == 0)
+        for (Index i = 0; i < 12; ++i) q(i) = q0(i) + rng.uniform(-0.04, 0.04);
+      h.set_joint_command(hold(h, q));
+      h.step();
+      h.joint_velocities(qd);
+      r.worst_rate = std::max(r.worst_rate, qd.cwiseAbs().maxCoeff());
+      Eigen::Vector3d mid = Eigen::Vector3d::Zero();
+      int pinned = 0;
+      for (int k = 0; k < 2; ++k) {
+        Eigen::Vector3d p;
+        Eigen::Matrix3d R;
+        if (!h.foot_pin(k, p, R)) continue;
+        r.worst_offset = std::max(r.worst_offset, (h.foot(k).position - p).head<2>().norm());
+        mid += p;
+        ++pinned;
+      }
+      if (pinned == 2)
+        r.worst_reach = std::max(r.worst_reach, (h.base_pose().position - 0.5 * mid).head<2>().norm());
+    }
+    r.slip = h.events().total_slip;
+    r.touchdowns = h.events().touchdowns;
+    return r;
+  };
+  const Run feet = run(0.0), joints = run(1.0), half = run(0.5);
+  MESSAGE("5 s of noisy targets: the feet slid " << feet.slip << " m with joint_compliance 0, " << half.slip
+                                                 << " m with 0.5, " << joints.slip << " m with 1; a foot off its pin by "
+                                                 << joints.worst_offset << " m, joint rates up to " << joints.worst_rate
+                                                 << " rad/s, the pelvis " << joints.worst_reach << " m from between the feet");
+  CHECK(feet.slip > 0.05);
+  CHECK(half.slip < 0.75 * feet.slip);
+  CHECK(joints.slip < 0.01 * feet.slip);
+  CHECK(joints.worst_offset < 1e-3);  // the leg reaches its pin (a linearised step per physics step)
+  CHECK(joints.worst_reach < 0.10);   // the pelvis stays over its feet
+  CHECK(joints.worst_rate < 5.0);     // the rates are the motion's, not a correction divided by dt
+  CHECK(joints.touchdowns == 0);      // (no step was taken, so the feet never moved)
+  HarnessConfig bad;
+  for (const double v : {-0.1, 1.5, std::nan("")}) {
+    bad.joint_compliance = v;
+    CHECK_FALSE(validate(bad).ok());
+  }
+  REQUIRE(set_harness_parameter(bad, "joint_compliance", 0.25).ok());
+  CHECK(bad.joint_compliance == 0.25);
 }

@@ -14,14 +14,18 @@
 ///      load and moves the body slowly, a swinging leg quickly.
 ///   2. Pinned feet. A foot on the ground is pinned: it does not move. The pelvis pose is the
 ///      pinned foot's pose composed with the inverse of its leg's forward kinematics; in double
-///      support, the two feet's answers blended by their load shares (the lever rule), which is
-///      how the closed chain is resolved (what the blend cannot reconcile slides the feet, and is
-///      reported as slip; with `slip_tolerance`, a pinned foot stays within it of its pin, the
-///      joints' compliance, and only what exceeds it slides). The blend's weight moves from
-///      one leg to the other over at least
-///      `shift_time`, and a foot lifts off only once the weight has left its leg, so the pelvis
-///      does not jump between legs that disagree. A free foot follows from its leg's
-///      kinematics. Base velocities are finite differences of the pelvis pose.
+///      support, the two feet's answers blended by their load shares (the lever rule). The
+///      closed chain is then resolved in the joints (`joint_compliance`): each pinned leg's
+///      joints move so that its foot stays on its pin sideways and in orientation (heights stay
+///      the blend's: the pelvis rests on the higher leg and the other foot rises). So the
+///      pelvis moves by the load-weighted compromise of the two legs, and feet on the ground
+///      do not slide. (With
+///      `joint_compliance` 0, the model before it, the feet take the disagreement: the pins
+///      follow them sideways, reported as slip; `slip_tolerance` then bounds that.) The
+///      blend's weight moves from one leg to the other over at least `shift_time`, and a foot
+///      lifts off only once the weight has left its leg, so the pelvis does not jump between
+///      legs that disagree. A free foot follows from its leg's kinematics. Base velocities are
+///      finite differences of the pelvis pose.
 ///   3. Support switch. A swinging foot touches down when its sole reaches the terrain moving
 ///      down (within `contact_epsilon`): it is pinned where it landed and becomes the stance
 ///      foot; it turns flat onto the surface (or the plane of a slope) within `settle_time`.
@@ -117,13 +121,19 @@ struct HarnessConfig {
   /// weight has left its leg, so the pelvis never jumps between legs that disagree (0: the
   /// weight follows the load shares at once).
   double shift_time = 0.05;
-  /// A pinned foot's pin follows its foot sideways only by what the foot is off the pin beyond
-  /// this (m): below it, the legs' disagreement in double support is absorbed, as the joints'
-  /// compliance would absorb it, and the foot does not slide. 0 (the default): the pin follows
-  /// the foot at once, so that feet on the ground slide wherever the legs disagree, and a
-  /// policy can move forward that way without steps (policies trained so did). 0.02 stops
-  /// that and keeps the scripted gait's rates, but a robot standing at the default pose then
-  /// lifts a foot and puts it down about 2.5 times a second (docs/results.md).
+  /// The share of the two legs' disagreement in double support that their joints absorb, in
+  /// [0, 1]. After the blend places the pelvis, each pinned leg's joints move (a damped
+  /// inverse-kinematics step) this share of the way towards putting its foot on its pin,
+  /// sideways and in orientation (the height stays the blend's), and the joint rates take up
+  /// the move, within the velocity limits, as a constraint would make them. 1 (the
+  /// default): the feet stay on their pins and the pelvis moves by the load-weighted
+  /// compromise of the legs. What is left over slides the feet (below). 0: the model before
+  /// it, in which the feet take all of it, so that legs that disagree in a steady pattern move
+  /// both feet forward without a step (the policies trained on it did; docs/results.md).
+  double joint_compliance = 1.0;
+  /// What the joints leave over moves a pinned foot off its pin; the pin follows it sideways
+  /// only by what exceeds this (m). 0 (the default): it follows at once (the slide that
+  /// `HarnessEvents` reports as slip). Matters only with `joint_compliance` below 1.
   double slip_tolerance = 0.0;
   double acceleration_filter = 0.2;  ///< low-pass weight per step of the CoM acceleration
   double max_acceleration = 6.0;     ///< the CoM acceleration the ZMP reads is capped at this (m/s^2)
@@ -166,6 +176,8 @@ inline Status validate(const HarnessConfig& c) {
     return make_error(ErrorCode::OutOfRange, "support_margin_x/y", "in [0, 1)", "outside");
   if (!(c.shift_time >= 0 && c.shift_time < 10))
     return make_error(ErrorCode::OutOfRange, "shift_time", "in [0, 10) (0: off)", std::to_string(c.shift_time));
+  if (!(c.joint_compliance >= 0 && c.joint_compliance <= 1))
+    return make_error(ErrorCode::OutOfRange, "joint_compliance", "in [0, 1] (0: off)", std::to_string(c.joint_compliance));
   if (!(c.slip_tolerance >= 0 && c.slip_tolerance <= 0.1))
     return make_error(ErrorCode::OutOfRange, "slip_tolerance", "in [0, 0.1] m (0: off)", std::to_string(c.slip_tolerance));
   if (c.trip_depth < c.climb_tolerance)
@@ -204,6 +216,7 @@ inline Status set_harness_parameter(HarnessConfig& c, const std::string& name, d
                                                     {"blend_time", &c.blend_time},
                                                     {"shift_time", &c.shift_time},
                                                     {"slip_tolerance", &c.slip_tolerance},
+                                                    {"joint_compliance", &c.joint_compliance},
                                                     {"acceleration_filter", &c.acceleration_filter},
                                                     {"max_acceleration", &c.max_acceleration},
                                                     {"thigh_radius", &c.thigh_radius},
@@ -463,6 +476,10 @@ class KinematicHarness {
     settle_feet(dt);
     update_tipping(dt);
     place_base(true);
+    if (c_.joint_compliance > 0 && double_support() && comply_joints(dt)) {
+      forward_kinematics();
+      place_base();
+    }
     // base velocities by finite differences of the pose
     const Eigen::Vector3d v = (base_p_ - prev_base_p_) / dt;
     base_w_ = detail::rotation_log(prev_base_R_.transpose() * base_R_) / dt;
@@ -787,6 +804,58 @@ class KinematicHarness {
     base_R_ = Rb;
   }
 
+  // the closed chain in the joints: from the pose the blend gives, each pinned leg's joints
+  // move its foot joint_compliance of the way to its pin sideways and in orientation (damped
+  // least squares on the leg's 6 x 6 Jacobian, the foot's height below the pelvis kept: the
+  // height stays the blend's, which rests the pelvis on the higher leg and lets the other
+  // foot rise). The joint rates take up the move, within the velocity limits; what the joints
+  // cannot take slides the foot. Returns whether a joint moved.
+  bool comply_joints(double dt) {
+    bool moved = false;
+    for (std::size_t k = 0; k < 2; ++k) {
+      const Pin& pin = pin_[k];
+      if (!pin.active) continue;
+      const LegFrames& L = legs_[k];
+      Eigen::Vector3d ep = pin.p - (kin_p_ + kin_R_ * L.foot);  // world
+      // a foot its leg holds above the pin carries less of the load, and none (nothing holds
+      // it) once it is contact_epsilon up
+      ep.z() = 0.0;  // the height is the blend's (the pelvis rests on the higher leg)
+      Eigen::Matrix<double, 6, 1> target;
+      target.head<3>() = kin_R_.transpose() * ep;
+      target.tail<3>() = detail::rotation_log(kin_R_.transpose() * pin.R * L.foot_rotation.transpose());
+      target *= c_.joint_compliance;
+      if (!(target.squaredNorm() > 1e-18)) continue;
+      Eigen::Matrix<double, 6, 6> J;
+      for (std::size_t i = 0; i < 6; ++i) {
+        J.block<3, 1>(0, static_cast<Index>(i)) = L.joint_axis[i].cross(L.foot - L.joint_point[i]);
+        J.block<3, 1>(3, static_cast<Index>(i)) = L.joint_axis[i];
+      }
+      Eigen::Matrix<double, 6, 6> A = J * J.transpose();
+      A.diagonal().array() += kComplianceDamping;
+      Eigen::Matrix<double, 6, 1> dq = J.transpose() * A.ldlt().solve(target);
+      if (!dq.allFinite()) continue;
+      // a joint moves at most at its velocity limit over the step, the move included (what the
+      // joints cannot take slides)
+      double scale = 1.0;
+      for (std::size_t i = 0; i < 6; ++i) {
+        const std::size_t ii = 6 * k + i;
+        const double d = dq(static_cast<Index>(i)), limit = c_.robot.joints[ii].velocity_limit * dt;
+        const double room = std::max(0.0, d > 0 ? limit - dt * qd_[ii] : limit + dt * qd_[ii]);
+        if (std::abs(d) > room) scale = std::min(scale, room / std::abs(d));
+      }
+      dq *= scale;
+      for (std::size_t i = 0; i < 6; ++i) {
+        const std::size_t ii = 6 * k + i;
+        const JointSpec& j = c_.robot.joints[ii];
+        const double q = std::clamp(q_[ii] + dq(static_cast<Index>(i)), j.lower, j.upper);
+        qd_[ii] = std::clamp(qd_[ii] + (q - q_[ii]) / dt, -j.velocity_limit, j.velocity_limit);
+        q_[ii] = q;
+      }
+      moved = true;
+    }
+    return moved;
+  }
+
   // the support polygon's corners: the supporting sole points of the pinned feet, widened by
   // the support margins
   int support_points(std::array<Eigen::Vector2d, 8>& pts) const {
@@ -1047,7 +1116,8 @@ class KinematicHarness {
   bool trip_ = false, fresh_ = true;
   double w1_ = 0.5;           ///< leg 1's weight in the double-support blend of the pelvis pose
   bool blend_fresh_ = true;   ///< the next blend starts at its target (after a reset)
-  static constexpr double kLiftWeight = 0.02;  ///< a foot lifts off once its leg's weight is below this
+  static constexpr double kLiftWeight = 0.02;
+  static constexpr double kComplianceDamping = 1e-6;  ///< (m^2) keeps the straight-knee leg's solve finite  ///< a foot lifts off once its leg's weight is below this
   int kin_stance_ = -1;
   Eigen::Vector2d tip_ = Eigen::Vector2d::Zero(), tip_v_ = Eigen::Vector2d::Zero();
   Eigen::Vector2d zmp_ = Eigen::Vector2d::Zero(), zmp_excess_ = Eigen::Vector2d::Zero();
