@@ -255,11 +255,12 @@ if(TARGET cmoe_train)
   # imitation of the scripted gait: the log's weight holds for --imitation-hold iterations, then
   # falls to 0 at --imitation-iterations (2, 2, then 1 half-way from 1 to 3; the expert mixed
   # into every action, its share on its own schedule, keeping its phase when it takes up a plan
-  # again and waiting for the robot's foot; feet on the ground held within 2 cm of their pins)
+  # again and waiting for the robot's foot; two harness overrides: half the legs' disagreement
+  # left to the feet, which then slide only beyond 2 cm)
   add_test(NAME tool_cmoe_train_imitation
            COMMAND cmoe_train --iterations 3 --envs 8 --steps 4 --imitation 2 --imitation-iterations 3 --imitation-hold 1
                    --expert-share 0.5 --expert-mix actions --expert-iterations 4 --expert-replan continue
-                   --expert-lift-wait 0.2 --harness slip_tolerance=0.02 --init-std 0.05 --entropy-coef 0 --commands forward --disturbances off
+                   --expert-lift-wait 0.2 --harness joint_compliance=0.5 --harness slip_tolerance=0.02 --init-std 0.05 --entropy-coef 0 --commands forward --disturbances off
                    --out ${_train}/f)
   add_test(NAME tool_cmoe_train_imitation_log COMMAND ${CMAKE_COMMAND} -E cat ${_train}/f/log.csv)
   set_tests_properties(tool_cmoe_train_imitation PROPERTIES FIXTURES_SETUP train_f)

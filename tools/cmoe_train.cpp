@@ -41,8 +41,9 @@
 // pushes (the rest of the randomisation stays): the scripted gait has no balance feedback, and
 // under them its labels topple the robot (docs/results.md); the benchmark runs without them.
 // --harness NAME=VALUE sets a parameter of the harness the environments run (as cmoe_benchmark's
-// flag of the same name; recorded in the metadata), e.g. slip_tolerance=0.02: feet on the
-// ground do not slide where the legs disagree by less than 2 cm (docs/results.md).
+// flag of the same name; recorded in the metadata), e.g. joint_compliance=0: the harness
+// before it closed the double-support chain in the joints, on which feet on the ground slide
+// where the legs disagree (docs/results.md).
 //
 // Writes DIR/log.csv (one row per iteration: the reward, the terrain level and the update's
 // losses, for tools/plot_analysis.py --training), DIR/checkpoint.cmoe every K iterations and at
