@@ -519,6 +519,29 @@ TEST_CASE("random joint targets: the pelvis moves continuously, a fall ends lyin
   CHECK(last_speed < 1e-6);
 }
 
+// 5 s of small noisy targets around the default pose (new ones every 20 ms) from a fixed spawn,
+// until the tilt passes max_tilt: the legs disagree in double support by millimetres to
+// centimetres. `each` sees the harness after every step.
+template <class Each>
+void run_noisy_targets(const HarnessConfig& hc, double max_tilt, Each&& each) {
+  REQUIRE(validate(hc).ok());
+  KinematicHarness h(hc);
+  ResetSpec rs;
+  rs.x = 1.0;
+  rs.y = 1.5;
+  h.reset(rs);
+  Rng rng(8);
+  const Vector<double> q0 = default_pose(hc.robot);
+  Vector<double> q = q0;
+  for (int s = 0; s < 1000 && h.tip_angle() < max_tilt; ++s) {
+    if (s % 4 == 0)
+      for (Index i = 0; i < 12; ++i) q(i) = q0(i) + rng.uniform(-0.04, 0.04);
+    h.set_joint_command(hold(h, q));
+    h.step();
+    each(h);
+  }
+}
+
 TEST_CASE("slip_tolerance: feet on the ground keep within it of their pins, and slide only beyond it") {
   // small noisy targets around the default pose: the legs disagree in double support by
   // millimetres to centimetres; with no tolerance the pins follow the feet (the feet slide),
@@ -527,28 +550,17 @@ TEST_CASE("slip_tolerance: feet on the ground keep within it of their pins, and 
     HarnessConfig hc;
     hc.joint_compliance = 0.0;  // the feet take the legs' disagreement (see the next case)
     hc.slip_tolerance = tolerance;
-    REQUIRE(validate(hc).ok());
-    KinematicHarness h(hc);
-    ResetSpec rs;
-    rs.x = 1.0;
-    rs.y = 1.5;
-    h.reset(rs);
-    Rng rng(8);
-    const Vector<double> q0 = default_pose(hc.robot);
-    Vector<double> q = q0;
     worst_offset = 0;
-    for (int s = 0; s < 1000 && h.tip_angle() < 0.3; ++s) {
-      if (s % 4 == 0)
-        for (Index i = 0; i < 12; ++i) q(i) = q0(i) + rng.uniform(-0.04, 0.04);
-      h.set_joint_command(hold(h, q));
-      h.step();
+    double slip = 0;
+    run_noisy_targets(hc, 0.3, [&](const KinematicHarness& h) {
       for (int k = 0; k < 2; ++k) {
         Eigen::Vector3d p;
         Eigen::Matrix3d R;
         if (h.foot_pin(k, p, R)) worst_offset = std::max(worst_offset, (h.foot(k).position - p).head<2>().norm());
       }
-    }
-    return h.events().total_slip;
+      slip = h.events().total_slip;
+    });
+    return slip;
   };
   double off_free = 0, off_held = 0;
   const double free = run(0.0, off_free), held = run(0.02, off_held);
@@ -580,21 +592,9 @@ TEST_CASE("joint_compliance: in double support the joints close the chain, the f
   auto run = [](double compliance) {
     HarnessConfig hc;
     hc.joint_compliance = compliance;
-    REQUIRE(validate(hc).ok());
-    KinematicHarness h(hc);
-    ResetSpec rs;
-    rs.x = 1.0;
-    rs.y = 1.5;
-    h.reset(rs);
-    Rng rng(8);
-    const Vector<double> q0 = default_pose(hc.robot);
-    Vector<double> q = q0, qd(12);
     Run r;
-    for (int s = 0; s < 1000 && h.tip_angle() < 0.05; ++s) {
-      if (s % 4 == 0)
-        for (Index i = 0; i < 12; ++i) q(i) = q0(i) + rng.uniform(-0.04, 0.04);
-      h.set_joint_command(hold(h, q));
-      h.step();
+    Vector<double> qd(12);
+    run_noisy_targets(hc, 0.05, [&](const KinematicHarness& h) {
       h.joint_velocities(qd);
       r.worst_rate = std::max(r.worst_rate, qd.cwiseAbs().maxCoeff());
       Eigen::Vector3d mid = Eigen::Vector3d::Zero();
@@ -609,9 +609,9 @@ TEST_CASE("joint_compliance: in double support the joints close the chain, the f
       }
       if (pinned == 2)
         r.worst_reach = std::max(r.worst_reach, (h.base_pose().position - 0.5 * mid).head<2>().norm());
-    }
-    r.slip = h.events().total_slip;
-    r.touchdowns = h.events().touchdowns;
+      r.slip = h.events().total_slip;
+      r.touchdowns = h.events().touchdowns;
+    });
     return r;
   };
   const Run feet = run(0.0), joints = run(1.0), half = run(0.5);
