@@ -19,9 +19,9 @@
 ///      joints move so that its foot stays on its pin sideways and in orientation (heights stay
 ///      the blend's: the pelvis rests on the higher leg and the other foot rises). So the
 ///      pelvis moves by the load-weighted compromise of the two legs, and feet on the ground
-///      do not slide. (With
-///      `joint_compliance` 0, the model before it, the feet take the disagreement: the pins
-///      follow them sideways, reported as slip; `slip_tolerance` then bounds that.) The
+///      do not slide. (With `joint_compliance` 0, the model before it, the feet take the
+///      disagreement: the pins follow them sideways, reported as slip; `slip_tolerance` then
+///      bounds that.) The
 ///      blend's weight moves from one leg to the other over at least `shift_time`, and a foot
 ///      lifts off only once the weight has left its leg, so the pelvis does not jump between
 ///      legs that disagree. A free foot follows from its leg's kinematics. Base velocities are
@@ -817,19 +817,13 @@ class KinematicHarness {
       if (!pin.active) continue;
       const LegFrames& L = legs_[k];
       Eigen::Vector3d ep = pin.p - (kin_p_ + kin_R_ * L.foot);  // world
-      // a foot its leg holds above the pin carries less of the load, and none (nothing holds
-      // it) once it is contact_epsilon up
       ep.z() = 0.0;  // the height is the blend's (the pelvis rests on the higher leg)
       Eigen::Matrix<double, 6, 1> target;
       target.head<3>() = kin_R_.transpose() * ep;
       target.tail<3>() = detail::rotation_log(kin_R_.transpose() * pin.R * L.foot_rotation.transpose());
       target *= c_.joint_compliance;
       if (!(target.squaredNorm() > 1e-18)) continue;
-      Eigen::Matrix<double, 6, 6> J;
-      for (std::size_t i = 0; i < 6; ++i) {
-        J.block<3, 1>(0, static_cast<Index>(i)) = L.joint_axis[i].cross(L.foot - L.joint_point[i]);
-        J.block<3, 1>(3, static_cast<Index>(i)) = L.joint_axis[i];
-      }
+      const Eigen::Matrix<double, 6, 6> J = foot_jacobian(L);
       Eigen::Matrix<double, 6, 6> A = J * J.transpose();
       A.diagonal().array() += kComplianceDamping;
       Eigen::Matrix<double, 6, 1> dq = J.transpose() * A.ldlt().solve(target);
@@ -1116,8 +1110,8 @@ class KinematicHarness {
   bool trip_ = false, fresh_ = true;
   double w1_ = 0.5;           ///< leg 1's weight in the double-support blend of the pelvis pose
   bool blend_fresh_ = true;   ///< the next blend starts at its target (after a reset)
-  static constexpr double kLiftWeight = 0.02;
-  static constexpr double kComplianceDamping = 1e-6;  ///< (m^2) keeps the straight-knee leg's solve finite  ///< a foot lifts off once its leg's weight is below this
+  static constexpr double kLiftWeight = 0.02;  ///< a foot lifts off once its leg's weight is below this
+  static constexpr double kComplianceDamping = 1e-6;  ///< (m^2) keeps the straight-knee leg's solve finite
   int kin_stance_ = -1;
   Eigen::Vector2d tip_ = Eigen::Vector2d::Zero(), tip_v_ = Eigen::Vector2d::Zero();
   Eigen::Vector2d zmp_ = Eigen::Vector2d::Zero(), zmp_excess_ = Eigen::Vector2d::Zero();

@@ -133,6 +133,18 @@ inline void leg_forward_kinematics(const LegGeometry& g, int side, const double*
   leg_forward_kinematics(g, side, sq, cq, f);
 }
 
+/// The foot frame's Jacobian in the base frame: rows 0-2 the origin's velocity, rows 3-5 the
+/// angular velocity, per unit rate of each of the six joints.
+inline Eigen::Matrix<double, 6, 6> foot_jacobian(const LegFrames& f) noexcept {
+  Eigen::Matrix<double, 6, 6> J;
+  for (int i = 0; i < 6; ++i) {
+    const Eigen::Vector3d& a = f.joint_axis[static_cast<std::size_t>(i)];
+    J.block<3, 1>(0, i) = a.cross(f.foot - f.joint_point[static_cast<std::size_t>(i)]);
+    J.block<3, 1>(3, i) = a;
+  }
+  return J;
+}
+
 /// Sagittal inverse kinematics: the hip pitch, knee and ankle pitch that put the foot frame at
 /// `foot` (base frame, x and z; y is the hip's) with the foot's pitch `foot_pitch` relative to
 /// the base, hip roll, yaw and ankle roll zero. Out-of-reach targets are pulled onto the
@@ -187,12 +199,7 @@ inline double leg_inverse_kinematics(const LegGeometry& g, int side, const Eigen
     e.tail<3>() = aa.axis() * aa.angle();
     err = e.head<3>().norm();
     if (err < 1e-7 && aa.angle() < 1e-6) break;
-    Eigen::Matrix<double, 6, 6> J;
-    for (int i = 0; i < 6; ++i) {
-      const Eigen::Vector3d& a = f.joint_axis[static_cast<std::size_t>(i)];
-      J.block<3, 1>(0, i) = a.cross(f.foot - f.joint_point[static_cast<std::size_t>(i)]);
-      J.block<3, 1>(3, i) = a;
-    }
+    const Eigen::Matrix<double, 6, 6> J = foot_jacobian(f);
     const Eigen::Matrix<double, 6, 6> A = J.transpose() * J + 1e-6 * Eigen::Matrix<double, 6, 6>::Identity();
     const Eigen::Matrix<double, 6, 1> dq = A.partialPivLu().solve(J.transpose() * e);
     for (int i = 0; i < 6; ++i) q[i] += std::clamp(dq(i), -0.5, 0.5);
