@@ -826,7 +826,8 @@ class KinematicHarness {
       const Eigen::Matrix<double, 6, 6> J = foot_jacobian(L);
       Eigen::Matrix<double, 6, 6> A = J * J.transpose();
       A.diagonal().array() += kComplianceDamping;
-      Eigen::Matrix<double, 6, 1> dq = J.transpose() * A.ldlt().solve(target);
+      // J J^T plus the damping is positive definite: Cholesky, no pivoting needed
+      Eigen::Matrix<double, 6, 1> dq = J.transpose() * A.llt().solve(target);
       if (!dq.allFinite()) continue;
       // a joint moves at most at its velocity limit over the step, the move included (what the
       // joints cannot take slides)
