@@ -154,6 +154,16 @@ if(TARGET cmoe_benchmark)
            COMMAND cmoe_benchmark ${PROJECT_SOURCE_DIR}/models/cmoe_small_harness.cmoe --robots 2 --seconds 1
                    --terrains flat,gap)
   set_tests_properties(tool_cmoe_benchmark_shipped_model PROPERTIES PASS_REGULAR_EXPRESSION "cmoe_small_harness.cmoe in the kinematic harness.*\ngap ")
+  # a gait parameter by name reaches the scripted controller (and is named in the header)
+  add_test(NAME tool_cmoe_benchmark_gait_override
+           COMMAND cmoe_benchmark --controller aware --gait clearance=0.09 --robots 2 --seconds 1 --terrains flat)
+  set_tests_properties(tool_cmoe_benchmark_gait_override PROPERTIES PASS_REGULAR_EXPRESSION "gait clearance=0.09")
+  add_test(NAME tool_cmoe_benchmark_bad_gait_parameter
+           COMMAND cmoe_benchmark --controller aware --gait clearence=0.09)
+  set_tests_properties(tool_cmoe_benchmark_bad_gait_parameter PROPERTIES WILL_FAIL TRUE)
+  add_test(NAME tool_cmoe_benchmark_gait_needs_scripted
+           COMMAND cmoe_benchmark --controller zero --gait clearance=0.09)
+  set_tests_properties(tool_cmoe_benchmark_gait_needs_scripted PROPERTIES WILL_FAIL TRUE)
   add_test(NAME tool_cmoe_benchmark_bad_terrain
            COMMAND cmoe_benchmark --controller zero --terrains lava)
   set_tests_properties(tool_cmoe_benchmark_bad_terrain PROPERTIES WILL_FAIL TRUE)
@@ -245,11 +255,14 @@ if(TARGET cmoe_train)
   add_test(NAME tool_cmoe_train_bad_replan COMMAND cmoe_train --imitation 1 --expert-replan resume --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_hold COMMAND cmoe_train --imitation 1 --imitation-iterations 5 --imitation-hold 5 --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_lift_wait COMMAND cmoe_train --imitation 1 --expert-lift-wait 0.5 --out ${_train}/d)
+  add_test(NAME tool_cmoe_train_bad_expert_gait_name COMMAND cmoe_train --imitation 1 --expert-gait clearence=0.09 --out ${_train}/d)
+  add_test(NAME tool_cmoe_train_bad_expert_gait_value COMMAND cmoe_train --imitation 1 --expert-gait clearance=0 --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_harness_name COMMAND cmoe_train --harness slip_tolerence=0.02 --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_harness_value COMMAND cmoe_train --harness slip_tolerance=1 --out ${_train}/d)
   set_tests_properties(tool_cmoe_train_bad_widths tool_cmoe_train_bad_switch tool_cmoe_train_bad_std
                        tool_cmoe_train_bad_reward tool_cmoe_train_share_without_imitation tool_cmoe_train_bad_share
                        tool_cmoe_train_bad_disturbances tool_cmoe_train_bad_mix tool_cmoe_train_bad_expert_iterations
+                       tool_cmoe_train_bad_expert_gait_name tool_cmoe_train_bad_expert_gait_value
                        tool_cmoe_train_bad_replan tool_cmoe_train_bad_hold tool_cmoe_train_bad_lift_wait
                        tool_cmoe_train_bad_harness_name tool_cmoe_train_bad_harness_value PROPERTIES WILL_FAIL TRUE)
   # imitation of the scripted gait: the log's weight holds for --imitation-hold iterations, then

@@ -10,8 +10,11 @@
 //   cmoe_benchmark (MODEL | --controller zero|scripted|aware) [--sim harness|mujoco|both]
 //                  [--robots N] [--difficulty D] [--terrains a,b,..]
 //                  [--seconds S] [--speed V] [--variants K] [--threads T] [--seed S]
-//                  [--tilt-limit RAD] [--no-noise] [--randomization] [--harness NAME=VALUE]... [--json FILE]
-// (--harness: a HarnessConfig parameter, cmoe::set_harness_parameter's names; for sweeps)
+//                  [--tilt-limit RAD] [--no-noise] [--randomization] [--harness NAME=VALUE]...
+//                  [--gait NAME=VALUE]... [--json FILE]
+// (--harness: a HarnessConfig parameter, cmoe::set_harness_parameter's names; --gait: a
+// ScriptedGaitConfig parameter of the scripted controllers, cmoe::set_gait_parameter's names;
+// for sweeps)
 
 #include "cmoe/io.hpp"
 #include "cmoe/sim.hpp"
@@ -47,7 +50,9 @@ int main(int argc, char** argv) {
   cmoe::BenchmarkConfig c;
   cmoe::HarnessConfig hc;
   std::string model_path, controller, json_path, overrides, sim = "harness";
-  std::vector<std::pair<std::string, double>> override_list;
+  std::vector<std::pair<std::string, double>> override_list, gait_list;
+  std::vector<std::string> gait_kvs;  // applied once the controller is known
+  std::string gait_overrides;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     bool bad = false;
@@ -64,6 +69,10 @@ int main(int argc, char** argv) {
       if (!cmoe_tools::parse_harness_override(kv, hc, name, x)) return 2;
       overrides += (overrides.empty() ? "" : ", ") + kv;
       override_list.emplace_back(name, x);
+    }
+    else if (a == "--gait" && i + 1 < argc) {
+      gait_kvs.emplace_back(argv[++i]);
+      gait_overrides += (gait_overrides.empty() ? "" : ", ") + gait_kvs.back();
     }
     else if (a == "-h" || a == "--help") {
       usage();
@@ -103,6 +112,21 @@ int main(int argc, char** argv) {
     return 2;
   }
   const bool scripted = controller == "scripted" || controller == "aware";
+  cmoe::ScriptedGaitConfig gait = controller == "aware" ? cmoe::terrain_aware_gait() : cmoe::ScriptedGaitConfig{};
+  if (!gait_overrides.empty() && !scripted) {
+    std::fprintf(stderr, "--gait: only for --controller scripted or aware\n");
+    return 2;
+  }
+  for (const std::string& kv : gait_kvs) {
+    std::string name;
+    double x = 0;
+    if (!cmoe_tools::parse_gait_override("--gait", kv, gait, name, x)) return 2;
+    gait_list.emplace_back(name, x);
+  }
+  if (const cmoe::Status s = cmoe::validate(gait); !s) {
+    std::fprintf(stderr, "--gait: %s\n", s.message().c_str());
+    return 2;
+  }
   if (sim != "harness" && sim != "mujoco" && sim != "both") {
     std::fprintf(stderr, "--sim: unknown simulator '%s' (harness, mujoco, both)\n", sim.c_str());
     return 2;
@@ -115,13 +139,13 @@ int main(int argc, char** argv) {
 #endif
   auto header = [&](const char* where, double secs) {
     std::printf("# %s in %s: %ld robots per terrain, difficulty %.2f, %.1f m/s for %.0f s (success: >= %.0f%% of it), tilt limit %.3f rad, "
-                "noise %s, randomisation %s%s%s (%.1f s)\n",
+                "noise %s, randomisation %s%s%s%s%s (%.1f s)\n",
                 who.c_str(), where, static_cast<long>(c.robots), c.difficulty, c.speed, c.seconds, 100 * c.success_progress,
                 c.tilt_limit, c.observation_noise ? "on" : "off", c.randomization ? "on" : "off",
-                overrides.empty() ? "" : ", harness ", overrides.c_str(), secs);
+                overrides.empty() ? "" : ", harness ", overrides.c_str(), gait_overrides.empty() ? "" : ", gait ",
+                gait_overrides.c_str(), secs);
   };
   cmoe::Result<cmoe::BenchmarkReport> report = cmoe::make_error(cmoe::ErrorCode::InvalidArgument, "sim", "a run", "none");
-  const cmoe::ScriptedGaitConfig gait = controller == "aware" ? cmoe::terrain_aware_gait() : cmoe::ScriptedGaitConfig{};
   if (sim != "mujoco") {
     const auto t0 = std::chrono::steady_clock::now();
     report = scripted ? cmoe::run_benchmark_scripted(c, gait, hc) : cmoe::run_benchmark(c, make, hc);
@@ -167,6 +191,10 @@ int main(int argc, char** argv) {
     j["simulator"] = sim == "mujoco" ? "mujoco" : "harness";
     j["harness_overrides"] = nlohmann::json::object();
     for (const auto& [n, x] : override_list) j["harness_overrides"][n] = x;
+    if (scripted) {
+      j["gait_overrides"] = nlohmann::json::object();
+      for (const auto& [n, x] : gait_list) j["gait_overrides"][n] = x;
+    }
     f << j.dump(2) << "\n";
     if (!f) {
       std::fprintf(stderr, "%s: cannot write\n", json_path.c_str());

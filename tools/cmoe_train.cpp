@@ -13,7 +13,7 @@
 //              [--imitation COEF] [--imitation-iterations K] [--imitation-hold H] [--expert-share F]
 //              [--commands mixed|forward] [--expert-mix environments|actions] [--expert-iterations K]
 //              [--expert-replan continue|restart] [--expert-lift-wait F] [--disturbances on|off]
-//              [--harness NAME=VALUE]...
+//              [--harness NAME=VALUE]... [--expert-gait NAME=VALUE]...
 //
 // --size small (the default) is the configuration for a 2-core machine (see small_config);
 // --size official is the authors' sizes and settings. The flags after --quiet override either.
@@ -43,7 +43,9 @@
 // --harness NAME=VALUE sets a parameter of the harness the environments run (as cmoe_benchmark's
 // flag of the same name; recorded in the metadata), e.g. joint_compliance=0: the harness
 // before it closed the double-support chain in the joints, on which feet on the ground slide
-// where the legs disagree (docs/results.md).
+// where the legs disagree (docs/results.md). --expert-gait NAME=VALUE sets a parameter of the
+// expert's terrain-aware gait (cmoe::set_gait_parameter's names, as cmoe_benchmark's --gait;
+// recorded in the metadata); --expert-lift-wait F is --expert-gait lift_wait=F.
 //
 // Writes DIR/log.csv (one row per iteration: the reward, the terrain level and the update's
 // losses, for tools/plot_analysis.py --training), DIR/checkpoint.cmoe every K iterations and at
@@ -95,7 +97,7 @@ int usage() {
                "         [--imitation COEF] [--imitation-iterations K] [--imitation-hold H] [--expert-share F]\n"
                "         [--commands mixed|forward] [--expert-mix environments|actions] [--expert-iterations K]\n"
                "         [--expert-replan continue|restart] [--expert-lift-wait F] [--disturbances on|off]\n"
-               "         [--harness NAME=VALUE]...\n");
+               "         [--harness NAME=VALUE]... [--expert-gait NAME=VALUE]...\n");
   return 2;
 }
 
@@ -160,6 +162,8 @@ int main(int argc, char** argv) {
   bool quiet = false, fixed_std = false;
   cmoe::HarnessConfig harness;
   nlohmann::json harness_overrides = nlohmann::json::object();
+  cmoe::ScriptedGaitConfig expert_gait = cmoe::GaitExpertConfig{}.gait;
+  nlohmann::json gait_overrides = nlohmann::json::object();
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto number = [&](double& v) {
@@ -180,6 +184,13 @@ int main(int argc, char** argv) {
       double x = 0;
       if (!cmoe_tools::parse_harness_override(argv[++i], harness, name, x)) return 2;
       harness_overrides[name] = x;
+    }
+    else if (a == "--expert-gait" && i + 1 < argc) {
+      // NAME=VALUE: a ScriptedGaitConfig parameter of the expert's gait (cmoe::set_gait_parameter's names)
+      std::string name;
+      double x = 0;
+      if (!cmoe_tools::parse_gait_override("--expert-gait", argv[++i], expert_gait, name, x)) return 2;
+      gait_overrides[name] = x;
     }
     else if (a == "--reward" && i + 1 < argc) {
       // TERM=WEIGHT: the weight before the dt scaling, as in the paper's table
@@ -204,7 +215,10 @@ int main(int argc, char** argv) {
     else if (a == "--expert-mix" && i + 1 < argc) expert_mix = argv[++i];
     else if (a == "--expert-iterations" && number(expert_iterations)) {}
     else if (a == "--expert-replan" && i + 1 < argc) expert_replan = argv[++i];
-    else if (a == "--expert-lift-wait" && number(lift_wait)) {}
+    else if (a == "--expert-lift-wait" && number(lift_wait)) {
+      expert_gait.lift_wait = lift_wait;
+      gait_overrides["lift_wait"] = lift_wait;
+    }
     else if (a == "--entropy-coef" && number(entropy_coef)) {}
     else if (a == "--imitation-iterations" && number(imitation_iterations)) {}
     else if (a == "--imitation-hold" && number(imitation_hold)) {}
@@ -302,9 +316,9 @@ int main(int argc, char** argv) {
   if (disturbances == "off") ec.task.randomization.disable_disturbances();
   ec.expert = imitation > 0;
   ec.expert_config.replan = replan;
-  ec.expert_config.gait.lift_wait = lift_wait;
+  ec.expert_config.gait = expert_gait;
   if (cmoe::Status s = cmoe::validate(ec.expert_config); !s) {  // (with or without --imitation)
-    std::fprintf(stderr, "--expert-lift-wait: %s\n", s.message().c_str());
+    std::fprintf(stderr, "--expert-gait: %s\n", s.message().c_str());
     return 2;
   }
   nlohmann::json weights = nlohmann::json::object();
@@ -349,7 +363,8 @@ int main(int argc, char** argv) {
                {"imitation", imitation}, {"imitation_iterations", imitation_iterations},
                {"imitation_hold", imitation_hold}, {"expert_share", expert_share},
                {"expert_mix", expert_mix}, {"expert_iterations", expert_iterations},
-               {"expert_replan", expert_replan}, {"expert_lift_wait", lift_wait}, {"harness", harness_overrides},
+               {"expert_replan", expert_replan}, {"expert_lift_wait", expert_gait.lift_wait}, {"expert_gait", gait_overrides},
+               {"harness", harness_overrides},
                {"commands", commands}, {"disturbances", disturbances}};
   if (!resume.empty()) {
     if (cmoe::Status s = cmoe::io::restore_checkpoint(resume, runner.value().ppo(), state); !s) {

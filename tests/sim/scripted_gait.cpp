@@ -116,6 +116,28 @@ TEST_CASE("scripted gait configs out of range are refused") {
   CHECK_FALSE(validate(c).ok());
 }
 
+TEST_CASE("gait parameters by name: set, unknown names and bad values refused") {
+  ScriptedGaitConfig c = terrain_aware_gait();
+  REQUIRE(set_gait_parameter(c, "clearance", 0.09).ok());
+  CHECK(c.clearance == 0.09);
+  REQUIRE(set_gait_parameter(c, "lift_wait", 0.2).ok());
+  CHECK(c.lift_wait == 0.2);
+  REQUIRE(set_gait_parameter(c, "max_step", 0.3).ok());
+  CHECK(c.max_step == 0.3);
+  CHECK(c.terrain_aware);  // not a parameter: untouched
+  CHECK(validate(c).ok());
+  const Status unknown = set_gait_parameter(c, "clearence", 0.09);
+  CHECK_FALSE(unknown.ok());
+  CHECK(unknown.message().find("clearence") != std::string::npos);
+  CHECK(unknown.message().find("clearance") != std::string::npos);  // the known names listed
+  CHECK(unknown.message().find("lift_wait") != std::string::npos);
+  REQUIRE(set_gait_parameter(c, "min_step", 0.25).ok());  // stored; validate() refuses it (> step_length)
+  CHECK_FALSE(validate(c).ok());
+  c = terrain_aware_gait();
+  REQUIRE(set_gait_parameter(c, "swing_speed", std::nan("")).ok());
+  CHECK(validate(c).message().find("swing_speed") != std::string::npos);
+}
+
 TEST_CASE("the task's physics-rate hook: a hook that keeps the command is step(), the gait walks through it") {
   const TaskConfig tc = test::quiet_task_config();
   EpisodeSpec sp;

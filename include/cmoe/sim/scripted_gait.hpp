@@ -125,6 +125,41 @@ inline Status validate(const ScriptedGaitConfig& c) {
   return {};
 }
 
+/// The gait's scalar parameters by name, for sweeps and command lines (`cmoe_benchmark --gait
+/// name=value`, `cmoe_train --expert-gait name=value`): every double of ScriptedGaitConfig
+/// under its own name (terrain_aware is the controller's choice, not a parameter). An unknown
+/// name is an error naming the known ones; the value is checked with the rest by validate().
+inline Status set_gait_parameter(ScriptedGaitConfig& c, const std::string& name, double value) {
+  const std::pair<const char*, double*> fields[] = {{"speed", &c.speed},
+                                                    {"step_length", &c.step_length},
+                                                    {"step_width", &c.step_width},
+                                                    {"base_height", &c.base_height},
+                                                    {"leg_reach", &c.leg_reach},
+                                                    {"clearance", &c.clearance},
+                                                    {"window_back", &c.window_back},
+                                                    {"window_front", &c.window_front},
+                                                    {"inset", &c.inset},
+                                                    {"min_swing_time", &c.min_swing_time},
+                                                    {"swing_speed", &c.swing_speed},
+                                                    {"lift_speed", &c.lift_speed},
+                                                    {"min_double_support", &c.min_double_support},
+                                                    {"speed_step", &c.speed_step},
+                                                    {"tracking_bandwidth", &c.tracking_bandwidth},
+                                                    {"min_step", &c.min_step},
+                                                    {"max_step", &c.max_step},
+                                                    {"level_tolerance", &c.level_tolerance},
+                                                    {"lift_wait", &c.lift_wait}};
+  std::string known;
+  for (const auto& [n, field] : fields) {
+    if (name == n) {
+      *field = value;
+      return {};
+    }
+    known += std::string(known.empty() ? "" : ", ") + n;
+  }
+  return make_error(ErrorCode::InvalidArgument, "gait parameter", "one of " + known, name);
+}
+
 /// The terrain-aware gait as the benchmark runs it (`cmoe_benchmark --controller aware`):
 /// faster than the flat-ground gait's defaults, so that one step per 0.30 m stair tread covers
 /// the benchmark's distance (docs/results.md).
