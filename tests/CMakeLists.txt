@@ -255,6 +255,7 @@ if(TARGET cmoe_train)
   add_test(NAME tool_cmoe_train_bad_replan COMMAND cmoe_train --imitation 1 --expert-replan resume --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_hold COMMAND cmoe_train --imitation 1 --imitation-iterations 5 --imitation-hold 5 --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_lift_wait COMMAND cmoe_train --imitation 1 --expert-lift-wait 0.5 --out ${_train}/d)
+  add_test(NAME tool_cmoe_train_bad_expert_observed COMMAND cmoe_train --imitation 1 --expert-observed expert --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_expert_gait_name COMMAND cmoe_train --imitation 1 --expert-gait clearence=0.09 --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_expert_gait_value COMMAND cmoe_train --imitation 1 --expert-gait clearance=0 --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_harness_name COMMAND cmoe_train --harness slip_tolerence=0.02 --out ${_train}/d)
@@ -262,18 +263,18 @@ if(TARGET cmoe_train)
   set_tests_properties(tool_cmoe_train_bad_widths tool_cmoe_train_bad_switch tool_cmoe_train_bad_std
                        tool_cmoe_train_bad_reward tool_cmoe_train_share_without_imitation tool_cmoe_train_bad_share
                        tool_cmoe_train_bad_disturbances tool_cmoe_train_bad_mix tool_cmoe_train_bad_expert_iterations
-                       tool_cmoe_train_bad_expert_gait_name tool_cmoe_train_bad_expert_gait_value
+                       tool_cmoe_train_bad_expert_gait_name tool_cmoe_train_bad_expert_gait_value tool_cmoe_train_bad_expert_observed
                        tool_cmoe_train_bad_replan tool_cmoe_train_bad_hold tool_cmoe_train_bad_lift_wait
                        tool_cmoe_train_bad_harness_name tool_cmoe_train_bad_harness_value PROPERTIES WILL_FAIL TRUE)
   # imitation of the scripted gait: the log's weight holds for --imitation-hold iterations, then
   # falls to 0 at --imitation-iterations (2, 2, then 1 half-way from 1 to 3; the expert mixed
   # into every action, its share on its own schedule, keeping its phase when it takes up a plan
-  # again and waiting for the robot's foot; two harness overrides: half the legs' disagreement
-  # left to the feet, which then slide only beyond 2 cm)
+  # again and waiting for the robot's foot, the learner observing its own actions; two harness
+  # overrides: half the legs' disagreement left to the feet, which then slide only beyond 2 cm)
   add_test(NAME tool_cmoe_train_imitation
            COMMAND cmoe_train --iterations 3 --envs 8 --steps 4 --imitation 2 --imitation-iterations 3 --imitation-hold 1
                    --expert-share 0.5 --expert-mix actions --expert-iterations 4 --expert-replan continue
-                   --expert-lift-wait 0.2 --harness joint_compliance=0.5 --harness slip_tolerance=0.02 --init-std 0.05 --entropy-coef 0 --commands forward --disturbances off
+                   --expert-lift-wait 0.2 --expert-observed policy --harness joint_compliance=0.5 --harness slip_tolerance=0.02 --init-std 0.05 --entropy-coef 0 --commands forward --disturbances off
                    --out ${_train}/f)
   add_test(NAME tool_cmoe_train_imitation_log COMMAND ${CMAKE_COMMAND} -E cat ${_train}/f/log.csv)
   set_tests_properties(tool_cmoe_train_imitation PROPERTIES FIXTURES_SETUP train_f)

@@ -13,7 +13,7 @@
 //              [--imitation COEF] [--imitation-iterations K] [--imitation-hold H] [--expert-share F]
 //              [--commands mixed|forward] [--expert-mix environments|actions] [--expert-iterations K]
 //              [--expert-replan continue|restart] [--expert-lift-wait F] [--disturbances on|off]
-//              [--harness NAME=VALUE]... [--expert-gait NAME=VALUE]...
+//              [--harness NAME=VALUE]... [--expert-gait NAME=VALUE]... [--expert-observed executed|policy]
 //
 // --size small (the default) is the configuration for a 2-core machine (see small_config);
 // --size official is the authors' sizes and settings. The flags after --quiet override either.
@@ -46,6 +46,9 @@
 // where the legs disagree (docs/results.md). --expert-gait NAME=VALUE sets a parameter of the
 // expert's terrain-aware gait (cmoe::set_gait_parameter's names, as cmoe_benchmark's --gait;
 // recorded in the metadata); --expert-lift-wait F is --expert-gait lift_wait=F.
+// --expert-observed policy: where the expert takes part in acting, the observation's action
+// entries show the policy's own sample instead of the executed action (rl/runner.hpp,
+// ExpertObserved), so that the learner's history holds its own actions, not the expert's.
 //
 // Writes DIR/log.csv (one row per iteration: the reward, the terrain level and the update's
 // losses, for tools/plot_analysis.py --training), DIR/checkpoint.cmoe every K iterations and at
@@ -97,7 +100,7 @@ int usage() {
                "         [--imitation COEF] [--imitation-iterations K] [--imitation-hold H] [--expert-share F]\n"
                "         [--commands mixed|forward] [--expert-mix environments|actions] [--expert-iterations K]\n"
                "         [--expert-replan continue|restart] [--expert-lift-wait F] [--disturbances on|off]\n"
-               "         [--harness NAME=VALUE]... [--expert-gait NAME=VALUE]...\n");
+               "         [--harness NAME=VALUE]... [--expert-gait NAME=VALUE]... [--expert-observed executed|policy]\n");
   return 2;
 }
 
@@ -151,7 +154,7 @@ std::string duration(double s) {
 int main(int argc, char** argv) {
   std::string variant_name = "cmoe", size = "small", out = "train", resume;
   std::string schedule = "adaptive", latent, positive, commands = "mixed", disturbances = "on", expert_mix = "environments";
-  std::string expert_replan = "restart";
+  std::string expert_replan = "restart", expert_observed = "executed";
   cmoe::ExpertReplan replan = cmoe::ExpertReplan::Restart;
   double envs = 256, iterations = 500, steps = 24, threads = 2, seed = 1, every = 25;
   const double unset = std::numeric_limits<double>::quiet_NaN();
@@ -215,6 +218,7 @@ int main(int argc, char** argv) {
     else if (a == "--expert-mix" && i + 1 < argc) expert_mix = argv[++i];
     else if (a == "--expert-iterations" && number(expert_iterations)) {}
     else if (a == "--expert-replan" && i + 1 < argc) expert_replan = argv[++i];
+    else if (a == "--expert-observed" && i + 1 < argc) expert_observed = argv[++i];
     else if (a == "--expert-lift-wait" && number(lift_wait)) {
       expert_gait.lift_wait = lift_wait;
       gait_overrides["lift_wait"] = lift_wait;
@@ -278,10 +282,10 @@ int main(int argc, char** argv) {
       !(imitation_hold >= 0 && imitation_hold < imitation_iterations) ||
       !(expert_share >= 0 && expert_share <= 1) || (expert_share > 0 && !(imitation > 0)) ||
       (expert_mix != "environments" && expert_mix != "actions") || !cmoe::expert_replan_from_string(expert_replan, replan) ||
-      (commands != "mixed" && commands != "forward") ||
+      (commands != "mixed" && commands != "forward") || (expert_observed != "executed" && expert_observed != "policy") ||
       (disturbances != "on" && disturbances != "off")) {
     std::fprintf(stderr, "--imitation: in [0, 1e6]; --imitation-iterations, --expert-iterations: at least 1; --imitation-hold: in [0, --imitation-iterations); --expert-share: in [0, 1],"
-                         " with --imitation; --expert-mix: environments or actions; --expert-replan: continue or restart; --commands: mixed or forward; --disturbances: on or off\n");
+                         " with --imitation; --expert-mix: environments or actions; --expert-replan: continue or restart; --expert-observed: executed or policy; --commands: mixed or forward; --disturbances: on or off\n");
     return 2;
   }
   const bool only_positive = positive == "on";
@@ -353,6 +357,12 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s\n", runner.error().message().c_str());
     return 2;
   }
+  if (const cmoe::Status s = runner.value().set_expert_observed(
+          expert_observed == "policy" ? cmoe::ExpertObserved::Policy : cmoe::ExpertObserved::Executed);
+      !s) {
+    std::fprintf(stderr, "--expert-observed: %s\n", s.message().c_str());
+    return 2;
+  }
   cmoe::io::TrainingState state;
   state.run = {{"variant", variant_name}, {"size", size},   {"envs", ec.n_envs},
                {"steps", pc.n_steps},     {"seed", ec.seed}, {"threads", ec.threads},
@@ -364,6 +374,7 @@ int main(int argc, char** argv) {
                {"imitation_hold", imitation_hold}, {"expert_share", expert_share},
                {"expert_mix", expert_mix}, {"expert_iterations", expert_iterations},
                {"expert_replan", expert_replan}, {"expert_lift_wait", expert_gait.lift_wait}, {"expert_gait", gait_overrides},
+               {"expert_observed", expert_observed},
                {"harness", harness_overrides},
                {"commands", commands}, {"disturbances", disturbances}};
   if (!resume.empty()) {

@@ -101,8 +101,15 @@ struct RecordingReach final : VecEnv<float> {
   }
   bool has_expert() const override { return env.has_expert(); }
   bool expert_actions(MatrixRef<float> out) override { return env.expert_actions(out); }
+  bool supports_observed_actions() const override { return true; }
+  bool set_observed_actions(const ConstMatrixRef<float>& observed) override {
+    observed_at.push_back(static_cast<Index>(applied.size()));  // (the step it is for)
+    this->observed.emplace_back(observed);
+    return true;
+  }
   ContextReach<float> env;
-  std::vector<Matrix<float>> applied;
+  std::vector<Matrix<float>> applied, observed;
+  std::vector<Index> observed_at;
 };
 }  // namespace
 
@@ -149,4 +156,47 @@ TEST_CASE("an expert share acts on the labels per environment or mixed into ever
     }
     if (c.share > 0) CHECK(largest_pull > 0.01);  // (the labels do move the actions)
   }
+}
+
+// ExpertObserved::Policy: at every step the expert takes part in, the environment is told to
+// show the policy's own sample (the stored action) while it executes the mixed one; not at
+// all without an expert share; refused by an environment that cannot.
+TEST_CASE("the learner's own actions observed where the expert takes part in acting") {
+  for (const double share : {0.4, 0.0}) {
+    CAPTURE(share);
+    ContextReachConfig ec;
+    ec.n_envs = 8;
+    RecordingReach env(ec);
+    Rng rng(6);
+    ActorCritic<float> model = make_actor_critic<float>(context_reach_policy(PolicyVariant::Base, ec), rng);
+    PpoConfig pc = official_ppo_config();
+    pc.imitation_coef = 1.0;
+    auto runner = make_on_policy_runner(model, env, pc);
+    REQUIRE(runner.ok());
+    REQUIRE(runner.value().set_expert_share(share, ExpertMix::Actions).ok());
+    REQUIRE(runner.value().set_expert_observed(ExpertObserved::Policy).ok());
+    CHECK(runner.value().expert_observed() == ExpertObserved::Policy);
+    REQUIRE(runner.value().iterate(rng).update.status.ok());
+    const RolloutStorage<float>& st = runner.value().storage();
+    if (share == 0.0) {
+      CHECK(env.observed.empty());
+      continue;
+    }
+    REQUIRE(static_cast<Index>(env.observed.size()) == st.n_steps);
+    double pulled = 0;
+    for (Index t = 0; t < st.n_steps; ++t) {
+      const auto k = static_cast<std::size_t>(t);
+      CHECK(env.observed_at[k] == t);
+      CHECK((env.observed[k] - st.actions.middleCols(st.column(t), 8)).cwiseAbs().maxCoeff() == 0.0f);
+      pulled = std::max(pulled, static_cast<double>((env.applied[k] - env.observed[k]).cwiseAbs().maxCoeff()));
+    }
+    CHECK(pulled > 0.01);  // (what is executed is not what is shown)
+  }
+  ContextReach<float> plain;
+  Rng rng(1);
+  ActorCritic<float> model = make_actor_critic<float>(context_reach_policy(PolicyVariant::Base, {}), rng);
+  auto runner = make_on_policy_runner(model, plain, official_ppo_config());
+  REQUIRE(runner.ok());
+  CHECK_FALSE(runner.value().set_expert_observed(ExpertObserved::Policy).ok());
+  CHECK(runner.value().set_expert_observed(ExpertObserved::Executed).ok());
 }

@@ -10,8 +10,10 @@
 
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 
 using namespace cmoe;
 
@@ -68,6 +70,56 @@ TEST_CASE("results do not depend on the number of threads") {
   const Matrix<float> one = run(1), two = run(2), three = run(3);
   CHECK((one - two).cwiseAbs().maxCoeff() == 0.0f);
   CHECK((one - three).cwiseAbs().maxCoeff() == 0.0f);
+}
+
+TEST_CASE("observed actions: the next frame shows them, the step executes its own, then back to executed") {
+  // two identical environments stepped with the same actions; one is told to show others
+  const Index n = 3;
+  auto a_env = make_harness_vec_env<float>(small_env(n, 1)), b_env = make_harness_vec_env<float>(small_env(n, 1));
+  REQUIRE(a_env.ok());
+  REQUIRE(b_env.ok());
+  CHECK(a_env.value()->supports_observed_actions());
+  const ObservationLayout L = make_observation_layout();
+  const Index act = ObservationLayout::offset_of(L.frame, "last_action");
+  REQUIRE(act >= 0);
+  Rng ra(1), rb(1);
+  EnvBuffers<float> a, b;
+  a_env.value()->reset(ra, a);
+  b_env.value()->reset(rb, b);
+  Matrix<float> executed(12, n), shown(12, n);
+  for (Index e = 0; e < n; ++e)
+    for (Index j = 0; j < 12; ++j) {
+      executed(j, e) = static_cast<float>(0.3 * std::sin(1.0 + j + 2.0 * e));
+      shown(j, e) = static_cast<float>(-0.7 + 0.1 * j);
+    }
+  shown(4, 1) = std::numeric_limits<float>::quiet_NaN();  // taken as the step takes it: 0
+  shown(5, 2) = 1e6f;                                      // clipped to the action clip
+  CHECK_FALSE(b_env.value()->set_observed_actions(Matrix<float>::Zero(12, n + 1)));  // wrong shape: refused
+  REQUIRE(b_env.value()->set_observed_actions(shown));
+  a_env.value()->step(executed, ra, a);
+  b_env.value()->step(executed, rb, b);
+  const double clip = RobotDescription{}.action_clip;
+  for (Index e = 0; e < n; ++e) {
+    for (Index j = 0; j < 12; ++j) {
+      double want = shown(j, e);
+      if (!std::isfinite(want)) want = 0;
+      want = std::clamp(want, -clip, clip);
+      CHECK(b.actor_obs(act + j, e) == doctest::Approx(want * L.config.action_scale).epsilon(1e-6));
+      CHECK(a.actor_obs(act + j, e) == doctest::Approx(executed(j, e) * L.config.action_scale).epsilon(1e-6));
+    }
+    // everything else is the same: the step executed `executed` in both
+    for (Index i = 0; i < L.actor_size; ++i)
+      if (i < act || i >= act + 12) CHECK(b.actor_obs(i, e) == a.actor_obs(i, e));
+    CHECK(b.reward(0, e) == a.reward(0, e));
+    CHECK((b.critic_obs.col(e).tail(L.critic_size - L.frame_size) - a.critic_obs.col(e).tail(L.critic_size - L.frame_size))
+              .cwiseAbs()
+              .maxCoeff() == 0.0f);
+  }
+  // the next step, not told: the executed actions again
+  a_env.value()->step(executed, ra, a);
+  b_env.value()->step(executed, rb, b);
+  for (Index e = 0; e < n; ++e)
+    for (Index j = 0; j < 12; ++j) CHECK(b.actor_obs(act + j, e) == a.actor_obs(act + j, e));
 }
 
 TEST_CASE("a finished episode restarts: the observation is the new episode's, the critic's "

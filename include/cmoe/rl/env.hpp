@@ -87,6 +87,16 @@ class VecEnv {
   virtual void reset(Rng& rng, EnvBuffers<S>& out) = 0;
   /// Applies `actions` (n_actions x n_envs) and fills `out` (see the file comment).
   virtual void step(const ConstMatrixRef<S>& actions, Rng& rng, EnvBuffers<S>& out) = 0;
+  /// For the next step() only: the observations show `observed` (n_actions x n_envs) as the
+  /// actions taken, while the environments execute step()'s actions (imitation with a mixed
+  /// action: the learner sees its own actions in its history). False, with nothing changed,
+  /// when the environments cannot or `observed` has another shape.
+  virtual bool set_observed_actions(const ConstMatrixRef<S>& observed) {
+    (void)observed;
+    return false;
+  }
+  /// Whether set_observed_actions() is supported.
+  virtual bool supports_observed_actions() const { return false; }
   /// Whether the environments have an expert that labels their states (imitation).
   virtual bool has_expert() const { return false; }
   /// The expert's actions at the current states (n_actions x n_envs, finite); false, with

@@ -24,7 +24,11 @@
 ///     and the labels the learner needs are those of states it nearly reaches itself).
 /// Samples the expert took part in teach the imitation and value losses only: the storage
 /// records the policy's own sampled action with its log-probability and a zero advantage, so
-/// that PPO's ratio stays finite and its surrogate ignores them.
+/// that PPO's ratio stays finite and its surrogate ignores them. The observation's action
+/// entries show the executed action by default; with `ExpertObserved::Policy`
+/// (set_expert_observed, VecEnv::set_observed_actions) they show the policy's own sample
+/// there, so that the history the learner reads holds its own actions rather than the
+/// expert's share of them (from which it could learn to continue the expert's last actions).
 
 #include "cmoe/core/config.hpp"
 #include "cmoe/core/rng.hpp"
@@ -58,6 +62,12 @@ struct IterationStats {
 
 /// How an expert share takes part in acting (see the file comment).
 enum class ExpertMix { Environments, Actions };
+
+/// What the observation shows as the action where the expert takes part in acting (see the
+/// file comment).
+enum class ExpertObserved { Executed, Policy };
+
+inline const char* to_string(ExpertObserved o) noexcept { return o == ExpertObserved::Policy ? "policy" : "executed"; }
 
 inline const char* to_string(ExpertMix m) noexcept { return m == ExpertMix::Actions ? "actions" : "environments"; }
 
@@ -108,6 +118,7 @@ class OnPolicyRunner {
           executed_ = actions_;
           const S f = mix_ == ExpertMix::Actions ? static_cast<S>(share_) : S(1);
           for (Index e = 0; e < n_driven_; ++e) executed_.col(e) += f * (labels_.col(e) - action_mean(ws_).col(e));
+          if (observed_ == ExpertObserved::Policy) (void)env_->set_observed_actions(actions_);  // checked when set
         }
       }
       record_action<S>(storage_, buffers_.actor_obs, buffers_.critic_obs, actions_, action_mean(ws_),
@@ -175,6 +186,16 @@ class OnPolicyRunner {
     return {};
   }
   double expert_share() const noexcept { return share_; }
+  /// What the observation shows as the action where the expert takes part (see the file
+  /// comment). Error: `Policy` on an environment without VecEnv::set_observed_actions.
+  Status set_expert_observed(ExpertObserved o) {
+    if (o == ExpertObserved::Policy && !env_->supports_observed_actions())
+      return make_error(ErrorCode::InvalidArgument, "expert_observed", "an environment with set_observed_actions",
+                        "one without");
+    observed_ = o;
+    return {};
+  }
+  ExpertObserved expert_observed() const noexcept { return observed_; }
   ExpertMix expert_mix() const noexcept { return mix_; }
   const RolloutStorage<S>& storage() const noexcept { return storage_; }
   Index iterations() const noexcept { return iterations_; }
@@ -199,6 +220,7 @@ class OnPolicyRunner {
   Index n_driven_ = 0;  ///< environments the expert takes part in (the first ones)
   double share_ = 0;
   ExpertMix mix_ = ExpertMix::Environments;
+  ExpertObserved observed_ = ExpertObserved::Executed;
   CmoePpo<S> ppo_;
   RolloutStorage<S> storage_;
   EnvBuffers<S> buffers_;

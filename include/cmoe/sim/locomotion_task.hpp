@@ -272,6 +272,7 @@ class LocomotionTask {
     st_.action.setZero();
     st_.last_action.setZero();
     st_.last_last_action.setZero();
+    observe_set_ = false;
     for (auto& f : st_.feet) {
       f.air_time = 0;
       f.contact = f.contact_filtered = f.first_contact = false;
@@ -288,6 +289,22 @@ class LocomotionTask {
     build_frame(rng);
     for (Index k = 0; k < c_.obs.history; ++k)
       history_.segment(k * layout_.frame_size, layout_.frame_size) = frame_.cast<float>();
+  }
+
+  /// For the next step only: its observation frame shows `action` (n_joints values, taken as
+  /// step() takes them: non-finite as 0, clipped) as the action taken, while the step executes
+  /// and rewards the one it is given. For imitation with a mixed action (f label + (1 - f) mu):
+  /// the learner's history then holds its own actions, not the expert's share of them, so that
+  /// it cannot learn to continue the expert's last actions (the copycat problem of cloning from
+  /// observation histories). A reset() in between drops it.
+  void set_observed_action(const ConstVectorRef<double>& action) {
+    const Index n = r_.n_joints();
+    if (observed_action_.size() != n) observed_action_ = Vector<double>::Zero(n);
+    for (Index i = 0; i < n; ++i) {
+      const double a = i < action.size() && std::isfinite(action(i)) ? action(i) : 0.0;
+      observed_action_(i) = std::clamp(a, -r_.action_clip, r_.action_clip);
+    }
+    observe_set_ = true;
   }
 
   /// One policy step with `action` (n_joints values, the description's order; non-finite
@@ -598,7 +615,9 @@ class LocomotionTask {
     for (Index i = 0; i < n; ++i)
       frame_(at++) = (st_.q(i) - r_.joints[static_cast<std::size_t>(i)].default_position + noise(nz.dof_pos)) * o.dof_pos_scale;
     for (Index i = 0; i < n; ++i) frame_(at++) = (st_.qd(i) + noise(nz.dof_vel)) * o.dof_vel_scale;
-    for (Index i = 0; i < n; ++i) frame_(at++) = st_.action(i) * o.action_scale;
+    const Vector<double>& shown = observe_set_ ? observed_action_ : st_.action;  // set_observed_action()
+    observe_set_ = false;
+    for (Index i = 0; i < n; ++i) frame_(at++) = shown(i) * o.action_scale;
     for (Index i = 0; i < frame_.size(); ++i)
       if (!std::isfinite(frame_(i))) frame_(i) = 0;  // a simulator's NaN never reaches the policy
     CMOE_ASSERT(at == layout_.frame_size, "build_frame: layout");
@@ -620,6 +639,8 @@ class LocomotionTask {
   EpisodeMapNoise map_noise_;
   Eigen::Vector3d disturbance_ = Eigen::Vector3d::Zero();
   Vector<double> frame_;
+  Vector<double> observed_action_;  ///< set_observed_action(): the next frame's action
+  bool observe_set_ = false;
   Vector<float> history_, heights_, clean_heights_, fresh_;
   std::vector<Vector<float>> lag_;
   std::size_t lag_head_ = 0;

@@ -133,7 +133,17 @@ class SimVecEnv final : public VecEnv<S> {
       Vector<double>& a = action_scratch_[static_cast<std::size_t>(t)];  // (one per thread)
       for (Index e = lo; e < hi; ++e) step_one(e, actions, a, out);
     });
+    observe_next_ = false;
   }
+
+  bool set_observed_actions(const ConstMatrixRef<S>& observed) override {
+    if (observed.rows() != spec_.n_actions || observed.cols() != c_.n_envs) return false;
+    observed_ = observed;
+    observe_next_ = true;
+    return true;
+  }
+
+  bool supports_observed_actions() const override { return true; }
 
   bool has_expert() const override { return !experts_.empty(); }
 
@@ -280,6 +290,11 @@ class SimVecEnv final : public VecEnv<S> {
     }
     for (Index i = 0; i < spec_.n_actions; ++i) a(i) = static_cast<double>(actions(i, e));
     LocomotionTask<A>& t = tasks_[k];
+    if (observe_next_) {  // set_observed_actions(): the frame shows these instead
+      for (Index i = 0; i < spec_.n_actions; ++i) a(i) = static_cast<double>(observed_(i, e));
+      t.set_observed_action(a);
+      for (Index i = 0; i < spec_.n_actions; ++i) a(i) = static_cast<double>(actions(i, e));
+    }
     StepOutcome o;
     if constexpr (kExpertCapable) {
       if (!experts_.empty()) {
@@ -314,6 +329,8 @@ class SimVecEnv final : public VecEnv<S> {
   std::vector<Expert> experts_;  ///< empty without `expert`
   std::vector<Vector<double>> action_scratch_;  ///< the actions of one environment, per thread
   std::vector<Index> levels_, columns_;
+  Matrix<S> observed_;        ///< set_observed_actions(): what the next step's frames show
+  bool observe_next_ = false;
   EnvSpec spec_;
 };
 
