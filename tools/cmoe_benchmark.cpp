@@ -52,7 +52,6 @@ int main(int argc, char** argv) {
   std::string model_path, controller, json_path, overrides, sim = "harness";
   std::vector<std::pair<std::string, double>> override_list, gait_list;
   std::vector<std::string> gait_kvs;  // applied once the controller is known
-  std::string gait_overrides;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     bool bad = false;
@@ -72,7 +71,6 @@ int main(int argc, char** argv) {
     }
     else if (a == "--gait" && i + 1 < argc) {
       gait_kvs.emplace_back(argv[++i]);
-      gait_overrides += (gait_overrides.empty() ? "" : ", ") + gait_kvs.back();
     }
     else if (a == "-h" || a == "--help") {
       usage();
@@ -113,15 +111,17 @@ int main(int argc, char** argv) {
   }
   const bool scripted = controller == "scripted" || controller == "aware";
   cmoe::ScriptedGaitConfig gait = controller == "aware" ? cmoe::terrain_aware_gait() : cmoe::ScriptedGaitConfig{};
-  if (!gait_overrides.empty() && !scripted) {
+  if (!gait_kvs.empty() && !scripted) {
     std::fprintf(stderr, "--gait: only for --controller scripted or aware\n");
     return 2;
   }
+  std::string gait_overrides;  // (for the header)
   for (const std::string& kv : gait_kvs) {
     std::string name;
     double x = 0;
     if (!cmoe_tools::parse_gait_override("--gait", kv, gait, name, x)) return 2;
     gait_list.emplace_back(name, x);
+    gait_overrides += (gait_overrides.empty() ? "" : ", ") + kv;
   }
   if (const cmoe::Status s = cmoe::validate(gait); !s) {
     std::fprintf(stderr, "--gait: %s\n", s.message().c_str());

@@ -357,9 +357,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s\n", runner.error().message().c_str());
     return 2;
   }
-  if (const cmoe::Status s = runner.value().set_expert_observed(
-          expert_observed == "policy" ? cmoe::ExpertObserved::Policy : cmoe::ExpertObserved::Executed);
-      !s) {
+  const cmoe::ExpertObserved observed = expert_observed == "policy" ? cmoe::ExpertObserved::Policy : cmoe::ExpertObserved::Executed;
+  if (const cmoe::Status s = runner.value().set_expert_observed(observed); !s) {
     std::fprintf(stderr, "--expert-observed: %s\n", s.message().c_str());
     return 2;
   }
@@ -374,7 +373,7 @@ int main(int argc, char** argv) {
                {"imitation_hold", imitation_hold}, {"expert_share", expert_share},
                {"expert_mix", expert_mix}, {"expert_iterations", expert_iterations},
                {"expert_replan", expert_replan}, {"expert_lift_wait", expert_gait.lift_wait}, {"expert_gait", gait_overrides},
-               {"expert_observed", expert_observed},
+               {"expert_observed", cmoe::to_string(observed)},
                {"harness", harness_overrides},
                {"commands", commands}, {"disturbances", disturbances}};
   if (!resume.empty()) {

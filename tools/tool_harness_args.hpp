@@ -12,33 +12,32 @@
 
 namespace cmoe_tools {
 
-/// Sets the parameter `kv` (NAME=VALUE, cmoe::set_harness_parameter's names) in `hc`; false
-/// with a message on stderr if it is not one. The name and value go to `name` and `value`.
-inline bool parse_harness_override(const std::string& kv, cmoe::HarnessConfig& hc, std::string& name, double& value) {
+/// Sets the parameter `kv` (NAME=VALUE) of `config` with `set` (cmoe::set_harness_parameter or
+/// cmoe::set_gait_parameter); false with a message on stderr naming `option` if it is not one.
+/// The name and value go to `name` and `value`.
+template <class Config, class Setter>
+inline bool parse_parameter_override(const char* option, const std::string& kv, Config& config, Setter&& set,
+                                     std::string& name, double& value) {
   if (!parse_name_value(kv, name, value)) {
-    std::fprintf(stderr, "--harness: expected NAME=VALUE, got '%s'\n", kv.c_str());
+    std::fprintf(stderr, "%s: expected NAME=VALUE, got '%s'\n", option, kv.c_str());
     return false;
   }
-  if (const cmoe::Status s = cmoe::set_harness_parameter(hc, name, value); !s) {
-    std::fprintf(stderr, "--harness: %s\n", s.message().c_str());
+  if (const cmoe::Status s = set(config, name, value); !s) {
+    std::fprintf(stderr, "%s: %s\n", option, s.message().c_str());
     return false;
   }
   return true;
 }
 
-/// Sets the gait parameter `kv` (NAME=VALUE, cmoe::set_gait_parameter's names) in `gc`; false
-/// with a message on stderr (naming `option`) if it is not one.
+/// --harness NAME=VALUE: a HarnessConfig parameter (cmoe::set_harness_parameter's names).
+inline bool parse_harness_override(const std::string& kv, cmoe::HarnessConfig& hc, std::string& name, double& value) {
+  return parse_parameter_override("--harness", kv, hc, cmoe::set_harness_parameter, name, value);
+}
+
+/// `option` NAME=VALUE: a ScriptedGaitConfig parameter (cmoe::set_gait_parameter's names).
 inline bool parse_gait_override(const char* option, const std::string& kv, cmoe::ScriptedGaitConfig& gc, std::string& name,
                                 double& value) {
-  if (!parse_name_value(kv, name, value)) {
-    std::fprintf(stderr, "%s: expected NAME=VALUE, got '%s'\n", option, kv.c_str());
-    return false;
-  }
-  if (const cmoe::Status s = cmoe::set_gait_parameter(gc, name, value); !s) {
-    std::fprintf(stderr, "%s: %s\n", option, s.message().c_str());
-    return false;
-  }
-  return true;
+  return parse_parameter_override(option, kv, gc, cmoe::set_gait_parameter, name, value);
 }
 
 }  // namespace cmoe_tools

@@ -300,10 +300,7 @@ class LocomotionTask {
   void set_observed_action(const ConstVectorRef<double>& action) {
     const Index n = r_.n_joints();
     if (observed_action_.size() != n) observed_action_ = Vector<double>::Zero(n);
-    for (Index i = 0; i < n; ++i) {
-      const double a = i < action.size() && std::isfinite(action(i)) ? action(i) : 0.0;
-      observed_action_(i) = std::clamp(a, -r_.action_clip, r_.action_clip);
-    }
+    for (Index i = 0; i < n; ++i) observed_action_(i) = taken_action(action, i);
     observe_set_ = true;
   }
 
@@ -335,10 +332,7 @@ class LocomotionTask {
     const Index n = r_.n_joints();
     st_.last_last_action = st_.last_action;
     st_.last_action = st_.action;
-    for (Index i = 0; i < n; ++i) {
-      const double a = i < action.size() && std::isfinite(action(i)) ? action(i) : 0.0;
-      st_.action(i) = std::clamp(a, -r_.action_clip, r_.action_clip);
-    }
+    for (Index i = 0; i < n; ++i) st_.action(i) = taken_action(action, i);
     prev_targets_ = targets_;
     for (Index i = 0; i < n; ++i) {
       const JointSpec& j = r_.joints[static_cast<std::size_t>(i)];
@@ -599,6 +593,12 @@ class LocomotionTask {
       }
     }
     sample_elevation_map_with([&](double x, double y) { return adapter.terrain_height(x, y); }, m, p, out);
+  }
+
+  // action entry i as a step takes it: missing or non-finite as 0, clipped to the action clip
+  double taken_action(const ConstVectorRef<double>& action, Index i) const noexcept {
+    const double a = i < action.size() && std::isfinite(action(i)) ? action(i) : 0.0;
+    return std::clamp(a, -r_.action_clip, r_.action_clip);
   }
 
   void build_frame(Rng& rng) {

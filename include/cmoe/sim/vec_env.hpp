@@ -288,13 +288,12 @@ class SimVecEnv final : public VecEnv<S> {
       for (const Matrix<S>* m : {&out.actor_obs, &out.critic_obs, &out.next_critic_obs})
         detail::prefetch_bytes(&(*m)(0, e + 1), sizeof(S) * static_cast<std::size_t>(m->rows()));
     }
-    for (Index i = 0; i < spec_.n_actions; ++i) a(i) = static_cast<double>(actions(i, e));
     LocomotionTask<A>& t = tasks_[k];
     if (observe_next_) {  // set_observed_actions(): the frame shows these instead
       for (Index i = 0; i < spec_.n_actions; ++i) a(i) = static_cast<double>(observed_(i, e));
       t.set_observed_action(a);
-      for (Index i = 0; i < spec_.n_actions; ++i) a(i) = static_cast<double>(actions(i, e));
     }
+    for (Index i = 0; i < spec_.n_actions; ++i) a(i) = static_cast<double>(actions(i, e));
     StepOutcome o;
     if constexpr (kExpertCapable) {
       if (!experts_.empty()) {
