@@ -191,12 +191,34 @@ if(TARGET cmoe_reward_probe)
   set_tests_properties(tool_cmoe_reward_probe_no_disturbances PROPERTIES PASS_REGULAR_EXPRESSION "no disturbances\n.*expert_noise")
   add_test(NAME tool_cmoe_reward_probe_continue
            COMMAND cmoe_reward_probe --episodes 1 --steps 5 --disturbances off --expert-replan continue)
-  set_tests_properties(tool_cmoe_reward_probe_continue PROPERTIES PASS_REGULAR_EXPRESSION "times in 1 episodes, [^\n]*: continue\\)")
+  set_tests_properties(tool_cmoe_reward_probe_continue PROPERTIES PASS_REGULAR_EXPRESSION "times in 1 episodes, [^\n]*: continue;")
+  add_test(NAME tool_cmoe_reward_probe_smoothing
+           COMMAND cmoe_reward_probe --episodes 1 --steps 5 --disturbances off --expert-smoothing 0.3 --expert-gait tracking_bandwidth=25)
+  set_tests_properties(tool_cmoe_reward_probe_smoothing PROPERTIES PASS_REGULAR_EXPRESSION "label smoothing 0.30, tracking bandwidth 25.0 rad/s")
+  # the labels' dump and how much of them an MLP fits (tools/fit_labels.py)
+  add_test(NAME tool_cmoe_reward_probe_dump
+           COMMAND cmoe_reward_probe --episodes 3 --steps 30 --disturbances off --dump-labels ${CMOE_TEST_TMP_DIR}/labels.bin)
+  set_tests_properties(tool_cmoe_reward_probe_dump PROPERTIES FIXTURES_SETUP labels_dump)
+  find_program(CMOE_SYSTEM_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+  if(CMOE_SYSTEM_PYTHON AND CMOE_EXTERNAL_TESTS)
+    add_test(NAME tool_fit_labels
+             COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/fit_labels.py ${CMOE_TEST_TMP_DIR}/labels.bin --epochs 1)
+    set_tests_properties(tool_fit_labels PROPERTIES FIXTURES_REQUIRED labels_dump SKIP_RETURN_CODE 77
+                         PASS_REGULAR_EXPRESSION "[0-9]+ steps of 3 episodes.*white part.*the newest frame.*held out.*the whole observation \\(527\\)")
+    add_test(NAME tool_fit_labels_check COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/fit_labels.py --check)
+    set_tests_properties(tool_fit_labels_check PROPERTIES PASS_REGULAR_EXPRESSION ": ok")
+    add_test(NAME tool_fit_labels_not_a_dump
+             COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/fit_labels.py ${CMAKE_CURRENT_LIST_FILE})
+    set_tests_properties(tool_fit_labels_not_a_dump PROPERTIES WILL_FAIL TRUE)
+  endif()
+  add_test(NAME tool_cmoe_reward_probe_bad_smoothing COMMAND cmoe_reward_probe --expert-smoothing 1)
+  add_test(NAME tool_cmoe_reward_probe_bad_gait COMMAND cmoe_reward_probe --expert-gait tracking_bandwith=25)
   add_test(NAME tool_cmoe_reward_probe_bad_terrain COMMAND cmoe_reward_probe --terrain lava)
   add_test(NAME tool_cmoe_reward_probe_bad_disturbances COMMAND cmoe_reward_probe --disturbances maybe)
   add_test(NAME tool_cmoe_reward_probe_bad_replan COMMAND cmoe_reward_probe --expert-replan later)
   set_tests_properties(tool_cmoe_reward_probe_bad_terrain tool_cmoe_reward_probe_bad_disturbances
-                       tool_cmoe_reward_probe_bad_replan PROPERTIES WILL_FAIL TRUE)
+                       tool_cmoe_reward_probe_bad_replan tool_cmoe_reward_probe_bad_smoothing tool_cmoe_reward_probe_bad_gait
+                       PROPERTIES WILL_FAIL TRUE)
 endif()
 
 # ---- the analysis tool: an untrained mixture's gates recorded, the metrics, the plots ----
@@ -258,12 +280,14 @@ if(TARGET cmoe_train)
   add_test(NAME tool_cmoe_train_bad_expert_observed COMMAND cmoe_train --imitation 1 --expert-observed expert --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_expert_gait_name COMMAND cmoe_train --imitation 1 --expert-gait clearence=0.09 --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_expert_gait_value COMMAND cmoe_train --imitation 1 --expert-gait clearance=0 --out ${_train}/d)
+  add_test(NAME tool_cmoe_train_bad_expert_smoothing COMMAND cmoe_train --imitation 1 --expert-smoothing 1 --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_harness_name COMMAND cmoe_train --harness slip_tolerence=0.02 --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_harness_value COMMAND cmoe_train --harness slip_tolerance=1 --out ${_train}/d)
   set_tests_properties(tool_cmoe_train_bad_widths tool_cmoe_train_bad_switch tool_cmoe_train_bad_std
                        tool_cmoe_train_bad_reward tool_cmoe_train_share_without_imitation tool_cmoe_train_bad_share
                        tool_cmoe_train_bad_disturbances tool_cmoe_train_bad_mix tool_cmoe_train_bad_expert_iterations
                        tool_cmoe_train_bad_expert_gait_name tool_cmoe_train_bad_expert_gait_value tool_cmoe_train_bad_expert_observed
+                       tool_cmoe_train_bad_expert_smoothing
                        tool_cmoe_train_bad_replan tool_cmoe_train_bad_hold tool_cmoe_train_bad_lift_wait
                        tool_cmoe_train_bad_harness_name tool_cmoe_train_bad_harness_value PROPERTIES WILL_FAIL TRUE)
   # imitation of the scripted gait: the log's weight holds for --imitation-hold iterations, then
@@ -274,7 +298,7 @@ if(TARGET cmoe_train)
   add_test(NAME tool_cmoe_train_imitation
            COMMAND cmoe_train --iterations 3 --envs 8 --steps 4 --imitation 2 --imitation-iterations 3 --imitation-hold 1
                    --expert-share 0.5 --expert-mix actions --expert-iterations 4 --expert-replan continue
-                   --expert-lift-wait 0.2 --expert-observed policy --harness joint_compliance=0.5 --harness slip_tolerance=0.02 --init-std 0.05 --entropy-coef 0 --commands forward --disturbances off
+                   --expert-lift-wait 0.2 --expert-observed policy --expert-smoothing 0.3 --harness joint_compliance=0.5 --harness slip_tolerance=0.02 --init-std 0.05 --entropy-coef 0 --commands forward --disturbances off
                    --out ${_train}/f)
   add_test(NAME tool_cmoe_train_imitation_log COMMAND ${CMAKE_COMMAND} -E cat ${_train}/f/log.csv)
   set_tests_properties(tool_cmoe_train_imitation PROPERTIES FIXTURES_SETUP train_f)

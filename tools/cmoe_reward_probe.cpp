@@ -17,11 +17,17 @@
 //
 //   cmoe_reward_probe [--episodes N] [--steps T] [--std S] [--seed S] [--terrain flat|...]
 //                     [--difficulty D] [--disturbances on|off] [--expert-replan restart|continue]
-//                     [--expert-lift-wait F]
+//                     [--expert-lift-wait F] [--expert-gait NAME=VALUE]... [--expert-smoothing S]
+//                     [--dump-labels FILE]
 //
 // --disturbances off leaves out the random forces on the base and the pushes, and
 // --expert-replan sets how the expert takes up a plan the robot has left and --expert-lift-wait
-// whether its swing waits for the robot's foot (cmoe_train's flags of the same names).
+// whether its swing waits for the robot's foot, --expert-gait sets a parameter of its gait and
+// --expert-smoothing moves its labels towards the previous executed action (cmoe_train's flags
+// of the same names; the `aware` and `aware_pd` rows run the gait with the same parameters).
+// --dump-labels FILE writes the `expert` row's policy observations and labels, for
+// tools/fit_labels.py: the 8 bytes "CMOELBL1", int32 observation size and action count, then
+// per policy step float32 [actor observation, label, episode index].
 
 #include "cmoe/sim/gait_expert.hpp"
 #include "cmoe/sim/kinematic_harness.hpp"
@@ -30,9 +36,11 @@
 #include "cmoe/terrain/generators.hpp"
 #include "tool_args.hpp"
 #include "tool_bench_args.hpp"
+#include "tool_harness_args.hpp"
 
 #include <algorithm>
 #include <array>
+#include <cstdint>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -47,7 +55,8 @@ struct Probe {
 int usage() {
   std::fprintf(stderr,
                "usage: cmoe_reward_probe [--episodes N] [--steps T] [--std S] [--seed S] [--terrain NAME] [--difficulty D]\n"
-               "         [--disturbances on|off] [--expert-replan restart|continue] [--expert-lift-wait F]\n");
+               "         [--disturbances on|off] [--expert-replan restart|continue] [--expert-lift-wait F]\n"
+               "         [--expert-gait NAME=VALUE]... [--expert-smoothing S] [--dump-labels FILE]\n");
   return 2;
 }
 
@@ -55,8 +64,10 @@ int usage() {
 
 int main(int argc, char** argv) {
   using namespace cmoe;
-  double episodes = 64, max_steps = 500, std_dev = 0.5, seed = 3, difficulty = 0.0, lift_wait = 0;
-  std::string terrain_name = "flat", disturbances = "on", expert_replan = "restart";
+  double episodes = 64, max_steps = 500, std_dev = 0.5, seed = 3, difficulty = 0.0, lift_wait = 0, smoothing = 0;
+  bool lift_wait_given = false;
+  ScriptedGaitConfig gait_config = terrain_aware_gait();
+  std::string terrain_name = "flat", disturbances = "on", expert_replan = "restart", dump_path;
   ExpertReplan replan = ExpertReplan::Restart;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -68,7 +79,14 @@ int main(int argc, char** argv) {
     if (a == "--terrain" && i + 1 < argc) terrain_name = argv[++i];
     else if (a == "--disturbances" && i + 1 < argc) disturbances = argv[++i];
     else if (a == "--expert-replan" && i + 1 < argc) expert_replan = argv[++i];
-    else if (a == "--expert-lift-wait" && number(lift_wait)) {}
+    else if (a == "--expert-lift-wait" && number(lift_wait)) lift_wait_given = true;
+    else if (a == "--expert-smoothing" && number(smoothing)) {}
+    else if (a == "--dump-labels" && i + 1 < argc) dump_path = argv[++i];
+    else if (a == "--expert-gait" && i + 1 < argc) {
+      std::string name;
+      double x = 0;
+      if (!cmoe_tools::parse_gait_override("--expert-gait", argv[++i], gait_config, name, x)) return 2;
+    }
     else if (a == "--episodes" && number(episodes)) {}
     else if (a == "--steps" && number(max_steps)) {}
     else if (a == "--std" && number(std_dev)) {}
@@ -95,9 +113,11 @@ int main(int argc, char** argv) {
   }
   GaitExpertConfig xc;
   xc.replan = replan;
-  xc.gait.lift_wait = lift_wait;
+  xc.gait = gait_config;
+  if (lift_wait_given) xc.gait.lift_wait = lift_wait;
+  xc.label_smoothing = smoothing;
   if (Status s = validate(xc); !s) {
-    std::fprintf(stderr, "--expert-lift-wait: %s\n", s.message().c_str());
+    std::fprintf(stderr, "--expert-lift-wait, --expert-gait, --expert-smoothing: %s\n", s.message().c_str());
     return 2;
   }
   Rng terrain_rng(static_cast<std::uint64_t>(seed));
@@ -105,6 +125,15 @@ int main(int argc, char** argv) {
   const RobotDescription robot = g1_description();
   TaskConfig tc;
   if (disturbances == "off") tc.randomization.disable_disturbances();
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> dump(nullptr, &std::fclose);
+  if (!dump_path.empty()) {
+    dump.reset(std::fopen(dump_path.c_str(), "wb"));
+    const std::int32_t sizes[2] = {static_cast<std::int32_t>(make_observation_layout(tc.obs).actor_size), 12};
+    if (!dump || std::fwrite("CMOELBL1", 1, 8, dump.get()) != 8 || std::fwrite(sizes, sizeof sizes, 1, dump.get()) != 1) {
+      std::fprintf(stderr, "--dump-labels: cannot write %s\n", dump_path.c_str());
+      return 1;
+    }
+  }
   std::printf("# the training task on a %s runway (difficulty %.2f), %g episodes of at most %g steps%s\n",
               terrain_name.c_str(), difficulty, episodes, max_steps, disturbances == "off" ? ", no disturbances" : "");
   std::printf("%-12s %9s %12s %12s %9s\n", "controller", "length", "reward/step", "worst step", "speed");
@@ -127,6 +156,7 @@ int main(int argc, char** argv) {
     Vector<double> a = Vector<double>::Zero(12), q(12), qd(12);
     JointCommand held = JointCommand::zeros(12);
     GaitExpert<KinematicHarness> expert(xc);
+    Vector<float> obs(task.layout().actor_size), record(task.layout().actor_size + 13);
     for (int e = 0; e < static_cast<int>(episodes); ++e) {
       EpisodeSpec sp;
       sp.x = 1.0;
@@ -134,7 +164,7 @@ int main(int argc, char** argv) {
       sp.terrain = terrain;
       sp.difficulty = difficulty;
       task.reset(sim, sp, rng);
-      ScriptedGait gait(terrain_aware_gait());
+      ScriptedGait gait(xc.gait);
       gait.reset(sim);
       expert.reset(sim);
       for (int t = 0; t < static_cast<int>(max_steps); ++t) {
@@ -148,7 +178,16 @@ int main(int argc, char** argv) {
         } else if (mode == 2) {
           o = task.step_with_commands(sim, a, [&](const KinematicHarness& h, JointCommand& c) { gait.command(h, c); }, rng);
         } else if (mode >= 4) {
-          expert.label(sim, robot, a);
+          expert.label(sim, robot, a, &task.state().action);
+          if (mode == 4 && dump) {
+            task.actor_observation(obs);
+            record << obs, a.cast<float>(), static_cast<float>(e);
+            if (std::fwrite(record.data(), sizeof(float), static_cast<std::size_t>(record.size()), dump.get()) !=
+                static_cast<std::size_t>(record.size())) {
+              std::fprintf(stderr, "--dump-labels: cannot write %s\n", dump_path.c_str());
+              return 1;
+            }
+          }
           if (mode == 5)
             for (Index i = 0; i < 12; ++i) a(i) += std_dev * rng.normal();
           o = task.step_with_commands(sim, a, [&](const KinematicHarness& h, JointCommand&) { expert.observe(h); }, rng);
@@ -189,8 +228,10 @@ int main(int argc, char** argv) {
     std::printf("%-12s %9.1f %12.5f %12.4f %7.3f m/s\n", names[mode], p.steps / p.episodes, p.reward / p.steps, p.worst,
                 p.vx / p.steps);
   }
-  std::printf("(the expert took up its plan again %ld and %ld times in %g episodes, without and with the noise: %s)\n",
-              static_cast<long>(replans[4]), static_cast<long>(replans[5]), episodes, expert_replan.c_str());
+  std::printf("(the expert took up its plan again %ld and %ld times in %g episodes, without and with the noise: %s;"
+              " label smoothing %.2f, tracking bandwidth %.1f rad/s)\n",
+              static_cast<long>(replans[4]), static_cast<long>(replans[5]), episodes, expert_replan.c_str(), xc.label_smoothing,
+              xc.gait.tracking_bandwidth);
   std::printf("\nper step, by term:\n%-24s", "term");
   for (const char* n : names) std::printf(" %12s", n);
   std::printf("\n");

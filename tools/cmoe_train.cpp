@@ -14,6 +14,7 @@
 //              [--commands mixed|forward] [--expert-mix environments|actions] [--expert-iterations K]
 //              [--expert-replan continue|restart] [--expert-lift-wait F] [--disturbances on|off]
 //              [--harness NAME=VALUE]... [--expert-gait NAME=VALUE]... [--expert-observed executed|policy]
+//              [--expert-smoothing S]
 //
 // --size small (the default) is the configuration for a 2-core machine (see small_config);
 // --size official is the authors' sizes and settings. The flags after --quiet override either.
@@ -49,6 +50,9 @@
 // --expert-observed policy: where the expert takes part in acting, the observation's action
 // entries show the policy's own sample instead of the executed action (rl/runner.hpp,
 // ExpertObserved), so that the learner's history holds its own actions, not the expert's.
+// --expert-smoothing S (0 by default) moves every label towards the action executed at the
+// previous step, S of the way (GaitExpertConfig::label_smoothing): the labels' step-to-step
+// jumps, which the observation does not predict, shrink by 1 - S.
 //
 // Writes DIR/log.csv (one row per iteration: the reward, the terrain level and the update's
 // losses, for tools/plot_analysis.py --training), DIR/checkpoint.cmoe every K iterations and at
@@ -100,7 +104,8 @@ int usage() {
                "         [--imitation COEF] [--imitation-iterations K] [--imitation-hold H] [--expert-share F]\n"
                "         [--commands mixed|forward] [--expert-mix environments|actions] [--expert-iterations K]\n"
                "         [--expert-replan continue|restart] [--expert-lift-wait F] [--disturbances on|off]\n"
-               "         [--harness NAME=VALUE]... [--expert-gait NAME=VALUE]... [--expert-observed executed|policy]\n");
+               "         [--harness NAME=VALUE]... [--expert-gait NAME=VALUE]... [--expert-observed executed|policy]\n"
+               "         [--expert-smoothing S]\n");
   return 2;
 }
 
@@ -159,7 +164,7 @@ int main(int argc, char** argv) {
   double envs = 256, iterations = 500, steps = 24, threads = 2, seed = 1, every = 25;
   const double unset = std::numeric_limits<double>::quiet_NaN();
   double init_std = unset, epochs = unset, lr = unset, imitation = 0, imitation_iterations = unset, expert_share = 0, entropy_coef = unset;
-  double expert_iterations = unset, imitation_hold = 0, lift_wait = 0;
+  double expert_iterations = unset, imitation_hold = 0, lift_wait = 0, label_smoothing = 0;
   std::vector<cmoe::Index> actor_hidden, critic_hidden;
   std::vector<std::pair<cmoe::RewardTerm, double>> reward_weights;  // --reward, in order
   bool quiet = false, fixed_std = false;
@@ -219,6 +224,7 @@ int main(int argc, char** argv) {
     else if (a == "--expert-iterations" && number(expert_iterations)) {}
     else if (a == "--expert-replan" && i + 1 < argc) expert_replan = argv[++i];
     else if (a == "--expert-observed" && i + 1 < argc) expert_observed = argv[++i];
+    else if (a == "--expert-smoothing" && number(label_smoothing)) {}
     else if (a == "--expert-lift-wait" && number(lift_wait)) {
       expert_gait.lift_wait = lift_wait;
       gait_overrides["lift_wait"] = lift_wait;
@@ -321,8 +327,9 @@ int main(int argc, char** argv) {
   ec.expert = imitation > 0;
   ec.expert_config.replan = replan;
   ec.expert_config.gait = expert_gait;
+  ec.expert_config.label_smoothing = label_smoothing;
   if (cmoe::Status s = cmoe::validate(ec.expert_config); !s) {  // (with or without --imitation)
-    std::fprintf(stderr, "--expert-gait: %s\n", s.message().c_str());
+    std::fprintf(stderr, "--expert-gait, --expert-smoothing: %s\n", s.message().c_str());
     return 2;
   }
   nlohmann::json weights = nlohmann::json::object();
@@ -373,7 +380,7 @@ int main(int argc, char** argv) {
                {"imitation_hold", imitation_hold}, {"expert_share", expert_share},
                {"expert_mix", expert_mix}, {"expert_iterations", expert_iterations},
                {"expert_replan", expert_replan}, {"expert_lift_wait", expert_gait.lift_wait}, {"expert_gait", gait_overrides},
-               {"expert_observed", cmoe::to_string(observed)},
+               {"expert_observed", cmoe::to_string(observed)}, {"expert_label_smoothing", label_smoothing},
                {"harness", harness_overrides},
                {"commands", commands}, {"disturbances", disturbances}};
   if (!resume.empty()) {

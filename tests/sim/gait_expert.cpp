@@ -3,7 +3,8 @@
 // averages the gait's torques over the step (checked against the gait's own commands, run
 // independently), its labels walk the task that a standing robot does not, it starts its gait
 // again where the robot left the plan, with lift_wait its stepping phase waits for the robot's
-// foot, and an environment's expert follows the episode without changing it.
+// foot, label_smoothing moves a label towards the previous action, and an environment's expert
+// follows the episode without changing it.
 
 #include "cmoe/rl/runner.hpp"
 #include "cmoe/sim/gait_expert.hpp"
@@ -15,6 +16,7 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <limits>
 #include <string>
 
 using namespace cmoe;
@@ -150,6 +152,57 @@ TEST_CASE("lift_wait: the expert's stepping phase waits for the robot's foot") {
   CHECK(x3.gait().unlifted_landings() == 0);
 }
 
+TEST_CASE("label_smoothing: the label moves towards the previous action, s of the way") {
+  GaitExpertConfig plain, smooth;
+  smooth.label_smoothing = 0.3;
+  REQUIRE(validate(smooth).ok());
+  Episode e;
+  GaitExpert<KinematicHarness> x(plain), y(smooth);
+  x.reset(e.sim);
+  y.reset(e.sim);
+  const RobotDescription robot = g1_description();
+  Vector<double> a = Vector<double>::Zero(12);
+  for (int t = 0; t < 30; ++t) {  // into the walk, both experts following it
+    x.label(e.sim, robot, a);
+    (void)e.task.step_with_commands(e.sim, a, [&](const KinematicHarness& h, JointCommand&) {
+      x.observe(h);
+      y.observe(h);
+    }, e.rng);
+  }
+  Vector<double> raw(12), smoothed(12), alone(12);
+  x.label(e.sim, robot, raw);
+  Vector<double> previous = e.task.state().action;  // the action executed last
+  REQUIRE(previous.allFinite());
+  y.label(e.sim, robot, smoothed, &previous);
+  y.label(e.sim, robot, alone);  // no previous action: the gait's own label
+  CHECK(alone == raw);
+  for (Index i = 0; i < 12; ++i) {
+    INFO("joint " << i);
+    CHECK(smoothed(i) == doctest::Approx(0.3 * previous(i) + 0.7 * raw(i)).epsilon(1e-12).scale(1.0));
+  }
+  CHECK((smoothed - raw).cwiseAbs().maxCoeff() > 1e-3);  // (the walk's labels differ from the last action)
+  // a previous action out of the clip counts as clipped; a non-finite entry leaves the label
+  previous(0) = 1e9;
+  previous(1) = std::numeric_limits<double>::quiet_NaN();
+  y.label(e.sim, robot, smoothed, &previous);
+  CHECK(smoothed(0) == doctest::Approx(0.3 * robot.action_clip + 0.7 * raw(0)).epsilon(1e-12));
+  CHECK(smoothed(1) == raw(1));
+  // without smoothing a previous action changes nothing
+  x.label(e.sim, robot, alone, &previous);
+  CHECK(alone == raw);
+  // out of range
+  for (const double bad : {-0.1, 0.96, std::numeric_limits<double>::quiet_NaN()}) {
+    GaitExpertConfig c;
+    c.label_smoothing = bad;
+    const Status st = validate(c);
+    CHECK_FALSE(st.ok());
+    CHECK(st.message().find("label_smoothing") != std::string::npos);
+  }
+  GaitExpertConfig most;
+  most.label_smoothing = 0.95;
+  CHECK(validate(most).ok());
+}
+
 namespace {
 // the gait walking the harness for `n` physics steps (stall: the robot held where it is, by PD
 // on its joint positions, while the gait's clock runs on); false if it fell
@@ -230,17 +283,22 @@ TEST_CASE("an environment's expert follows it without changing it, and labels it
   c.task.episode_seconds = 0.5;  // restarts within the run
   SimVecEnvConfig cx = c;
   cx.expert = true;
+  SimVecEnvConfig cs = cx;
+  cs.expert_config.label_smoothing = 0.5;
   auto plain = make_harness_vec_env<float>(c);
   auto taught = make_harness_vec_env<float>(cx);
+  auto smoothed = make_harness_vec_env<float>(cs);
   REQUIRE(plain.ok());
   REQUIRE(taught.ok());
+  REQUIRE(smoothed.ok());
   CHECK_FALSE(plain.value()->has_expert());
   CHECK(taught.value()->has_expert());
-  Rng r1(1), r2(1);
-  EnvBuffers<float> b1, b2;
+  Rng r1(1), r2(1), r3(1);
+  EnvBuffers<float> b1, b2, b3;
   plain.value()->reset(r1, b1);
   taught.value()->reset(r2, b2);
-  Matrix<float> labels(12, 4), a(12, 4);
+  smoothed.value()->reset(r3, b3);
+  Matrix<float> labels(12, 4), a(12, 4), smoothed_labels(12, 4);
   CHECK_FALSE(plain.value()->expert_actions(labels));
   Matrix<float> wrong(12, 3);
   CHECK_FALSE(taught.value()->expert_actions(wrong));
@@ -248,13 +306,22 @@ TEST_CASE("an environment's expert follows it without changing it, and labels it
   for (int t = 0; t < 40; ++t) {
     REQUIRE(taught.value()->expert_actions(labels));
     CHECK(labels.allFinite());
+    // the same episodes with label_smoothing: half way to each task's last executed action
+    REQUIRE(smoothed.value()->expert_actions(smoothed_labels));
+    for (Index e = 0; e < 4; ++e) {
+      const Vector<double>& last = smoothed.value()->task(e).state().action;
+      for (Index i = 0; i < 12; ++i)
+        CHECK(smoothed_labels(i, e) == doctest::Approx(0.5 * last(i) + 0.5 * labels(i, e)).epsilon(1e-5).scale(1.0));
+    }
     for (Index e = 0; e < 4; ++e)
       for (Index i = 0; i < 12; ++i) a(i, e) = static_cast<float>(0.3 * noise.normal());
     plain.value()->step(a, r1, b1);
     taught.value()->step(a, r2, b2);
+    smoothed.value()->step(a, r3, b3);
   }
   CHECK(b1.actor_obs == b2.actor_obs);
   CHECK(b1.reward == b2.reward);
+  CHECK(b3.actor_obs == b2.actor_obs);
   // imitation needs the expert
   Rng rng(3);
   ActorCritic<float> model = make_actor_critic<float>(official_config(PolicyVariant::Base), rng);

@@ -33,6 +33,17 @@
 /// lifted counts as landed where it stands, so at a robot that stands the labels move from
 /// one foot to the other. `gait.lift_wait` (ScriptedGaitConfig) makes the phase wait for the
 /// robot's foot instead. reset() after every episode start.
+///
+/// The labels jump from one policy step to the next: the computed torque corrects the legs
+/// towards the gait's plan at `tracking_bandwidth`, and the plan's position is not in a
+/// policy's observation. Fitted from the observation, about 0.1 of the labels' variance of 0.77
+/// (in action units) is left unexplained however much of the history or of the gait's own
+/// phase the fit is given (docs/results.md). `label_smoothing` s moves the label towards the
+/// action executed at the previous policy step, which the observation shows:
+///
+///     label = s a_prev + (1 - s) a
+///
+/// so that the part of the label no observation predicts shrinks by (1 - s).
 
 #include "cmoe/core/status.hpp"
 #include "cmoe/core/types.hpp"
@@ -67,6 +78,7 @@ struct GaitExpertConfig {
   double replan_distance = 0.1;     ///< pelvis from the plan (m) beyond which the plan is taken up again
   ExpertReplan replan = ExpertReplan::Restart;
   double max_heading_error = 0.35;  ///< Continue: turned further than this (rad), it restarts
+  double label_smoothing = 0.0;     ///< s in [0, 0.95]: the label's share of the previous action (see the file comment)
 };
 
 inline Status validate(const GaitExpertConfig& c) {
@@ -75,6 +87,8 @@ inline Status validate(const GaitExpertConfig& c) {
     return make_error(ErrorCode::OutOfRange, "replan_distance", "in (0, 1] m", std::to_string(c.replan_distance));
   if (!(c.max_heading_error > 0 && c.max_heading_error <= 3.2))
     return make_error(ErrorCode::OutOfRange, "max_heading_error", "in (0, 3.2] rad", std::to_string(c.max_heading_error));
+  if (!(c.label_smoothing >= 0 && c.label_smoothing <= 0.95))
+    return make_error(ErrorCode::OutOfRange, "label_smoothing", "in [0, 0.95]", std::to_string(c.label_smoothing));
   return {};
 }
 
@@ -115,9 +129,13 @@ class GaitExpert {
   Index restarts() const noexcept { return restarts_; }
 
   /// The label at the simulator's state (12 actions in the adapter's joint order, finite,
-  /// within the robot's action clip): see the file comment. `robot` is the description whose PD gains, default pose, action scale
-  /// and decimation the task uses.
-  void label(const Sim& sim, const RobotDescription& robot, VectorRef<double> action) {
+  /// within the robot's action clip): see the file comment. `robot` is the description whose
+  /// PD gains, default pose, action scale and decimation the task uses. `previous`, when given,
+  /// is the action executed at the previous policy step (12, finite: the task's
+  /// RobotState::action), towards which `label_smoothing` moves the label; without it, or
+  /// with label_smoothing 0, the label is the gait's alone.
+  void label(const Sim& sim, const RobotDescription& robot, VectorRef<double> action,
+             const Vector<double>* previous = nullptr) {
     CMOE_ASSERT(action.size() == 12 && robot.n_joints() == 12, "GaitExpert::label: 12 joints");
     look_sim_ = sim;
     look_gait_ = gait_;
@@ -141,6 +159,14 @@ class GaitExpert {
     for (Index i = 0; i < 12; ++i) {
       action(i) = std::isfinite(action(i)) ? std::clamp(action(i) * k, -robot.action_clip, robot.action_clip)
                                            : 0.0;  // (a state the gait cannot answer)
+    }
+    const double s = c_.label_smoothing;
+    if (previous != nullptr && s > 0) {
+      CMOE_ASSERT(previous->size() == 12, "GaitExpert::label: 12 previous actions");
+      for (Index i = 0; i < 12; ++i) {
+        const double p = (*previous)(i);
+        if (std::isfinite(p)) action(i) = s * std::clamp(p, -robot.action_clip, robot.action_clip) + (1 - s) * action(i);
+      }
     }
   }
 

@@ -14,7 +14,8 @@
 ///
 /// With `expert` (adapters that are gait models and copyable: the kinematic harness), every
 /// environment also runs a `GaitExpert` (sim/gait_expert.hpp) that follows its episodes, and
-/// expert_actions() gives its labels at the current states for imitation.
+/// expert_actions() gives its labels at the current states for imitation (each moved towards
+/// its task's executed action by GaitExpertConfig::label_smoothing).
 
 #include "cmoe/core/rng.hpp"
 #include "cmoe/core/status.hpp"
@@ -154,7 +155,7 @@ class SimVecEnv final : public VecEnv<S> {
         Vector<double>& a = action_scratch_[static_cast<std::size_t>(t)];
         for (Index e = lo; e < hi; ++e) {
           const std::size_t k = static_cast<std::size_t>(e);
-          experts_[k].label(adapters_[k], robot_, a);
+          experts_[k].label(adapters_[k], robot_, a, &tasks_[k].state().action);
           out.col(e) = a.cast<S>();
         }
       });

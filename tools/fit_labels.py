@@ -1,0 +1,128 @@
+#!/usr/bin/python3
+# SPDX-License-Identifier: BSD-3-Clause
+"""How much of the imitation labels a policy could learn from what it observes.
+
+Reads the file `cmoe_reward_probe --dump-labels FILE` writes (the `expert` row's actor
+observations and labels, one record per policy step) and reports:
+
+  - the labels' variance per joint and on average (action units);
+  - their step-to-step jumps: within an episode the second difference of a smooth signal is
+    small, and for a white part of variance s2 it has variance 6 s2, so var(second
+    difference) / 6 bounds the part that moves independently from one step to the next;
+  - the validation error of MLPs fitted to the labels from (a) the newest frame and the
+    heights (what the CMoE actor reads directly, besides its estimators' latents) and (b) the
+    whole observation (the ten frames of history and the heights). Episodes are split, the
+    last fifth of them held out.
+
+  /usr/bin/python3 tools/fit_labels.py FILE [--epochs N] [--inputs frame,full] [--seed S]
+  /usr/bin/python3 tools/fit_labels.py --check   (the white-part estimate on a known signal)
+"""
+import argparse
+import sys
+
+import numpy as np
+
+
+def load(path):
+    with open(path, "rb") as f:
+        head = f.read(16)
+        if len(head) < 16 or head[:8] != b"CMOELBL1":
+            sys.exit(f"{path}: not a label dump (cmoe_reward_probe --dump-labels)")
+        n_obs, n_act = np.frombuffer(head[8:], dtype=np.int32)
+        if not (0 < n_obs < 1 << 20 and 0 < n_act < 1 << 12):
+            sys.exit(f"{path}: sizes out of range ({n_obs}, {n_act})")
+        data = np.frombuffer(f.read(), dtype=np.float32)
+    rec = int(n_obs) + int(n_act) + 1
+    if data.size == 0 or data.size % rec:
+        sys.exit(f"{path}: truncated ({data.size} floats, records of {rec})")
+    d = data.reshape(-1, rec)
+    if not np.isfinite(d).all():
+        sys.exit(f"{path}: non-finite values")
+    return d[:, :n_obs], d[:, n_obs:n_obs + n_act], d[:, -1].astype(np.int64)
+
+
+def white_part(labels, episode):
+    parts = []
+    for e in np.unique(episode):
+        y = labels[episode == e]
+        if len(y) >= 3:
+            parts.append(y[2:] - 2 * y[1:-1] + y[:-2])
+    d2 = np.concatenate(parts)
+    return d2.var(0) / 6
+
+
+def fit(x, y, train, epochs, seed):
+    try:
+        import torch
+    except ImportError:
+        print("fit_labels.py: torch is not importable (python3-torch); the fits are skipped")
+        sys.exit(77)
+    torch.manual_seed(seed)
+    X = torch.tensor(x)
+    Y = torch.tensor(y)
+    mu, sd = X[train].mean(0), X[train].std(0) + 1e-3
+    X = (X - mu) / sd
+    net = torch.nn.Sequential(torch.nn.Linear(X.shape[1], 256), torch.nn.ELU(), torch.nn.Linear(256, 128),
+                              torch.nn.ELU(), torch.nn.Linear(128, Y.shape[1]))
+    opt = torch.optim.Adam(net.parameters(), 1e-3)
+    tr = torch.tensor(train)
+    Xt, Yt, Xv, Yv = X[tr], Y[tr], X[~tr], Y[~tr]
+    for _ in range(epochs):
+        perm = torch.randperm(len(Xt))
+        for i in range(0, len(Xt), 512):
+            b = perm[i:i + 512]
+            loss = ((net(Xt[b]) - Yt[b]) ** 2).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+    with torch.no_grad():
+        return float(((net(Xt) - Yt) ** 2).mean()), float(((net(Xv) - Yv) ** 2).mean())
+
+
+def check():
+    # a smooth walk-like signal (50 Hz, 1.3 Hz) plus white noise of variance 0.04, in 8 episodes
+    rng = np.random.default_rng(1)
+    t = np.arange(8 * 400) / 50.0
+    episode = np.repeat(np.arange(8), 400)
+    smooth = np.stack([np.sin(2 * np.pi * 1.3 * t + k) for k in range(3)], 1)
+    est = white_part(smooth + rng.normal(0, 0.2, smooth.shape), episode)
+    ok = np.all(np.abs(est - 0.04) < 0.004) and np.all(white_part(smooth, episode) < 1e-3)
+    print(f"white part of N(0, 0.2^2) on a smooth signal: {est.round(4)} (0.04 expected): {'ok' if ok else 'FAILED'}")
+    return 0 if ok else 1
+
+
+def main():
+    if sys.argv[1:] == ["--check"]:
+        sys.exit(check())
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("file")
+    ap.add_argument("--epochs", type=int, default=15)
+    ap.add_argument("--inputs", default="frame,full")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--frame", type=int, default=45, help="frame size (the newest frame leads the observation)")
+    ap.add_argument("--heights", type=int, default=77, help="heights at the observation's end")
+    a = ap.parse_args()
+    obs, labels, episode = load(a.file)
+    episodes = np.unique(episode)
+    held = episodes[int(0.8 * len(episodes)):]
+    train = ~np.isin(episode, held)
+    var = labels.var(0)
+    wp = white_part(labels, episode)
+    print(f"{len(labels)} steps of {len(episodes)} episodes ({train.sum()} for fitting, {(~train).sum()} held out)")
+    print("label variance per joint:  " + " ".join(f"{v:.3f}" for v in var) + f"   mean {var.mean():.4f}")
+    print("white part, var(d2)/6:     " + " ".join(f"{v:.3f}" for v in wp) + f"   mean {wp.mean():.4f}")
+    if len(held) == 0 or train.sum() == 0:
+        sys.exit("too few episodes to hold some out")
+    inputs = {"frame": ("the newest frame and the heights", np.concatenate([obs[:, :a.frame], obs[:, -a.heights:]], 1)),
+              "full": ("the whole observation", obs)}
+    for key in a.inputs.split(","):
+        if key not in inputs:
+            sys.exit(f"--inputs: unknown '{key}' (frame, full)")
+        name, x = inputs[key]
+        t, v = fit(x, labels, train, a.epochs, a.seed)
+        print(f"MLP 256-128 on {name} ({x.shape[1]}), {a.epochs} epochs: training mse {t:.4f}, held out {v:.4f}"
+              f" ({v / var.mean():.2f} of the variance)")
+
+
+if __name__ == "__main__":
+    main()
