@@ -52,7 +52,7 @@
 // ExpertObserved), so that the learner's history holds its own actions, not the expert's.
 // --expert-smoothing S (0 by default) moves every label towards the action executed at the
 // previous step, S of the way (GaitExpertConfig::label_smoothing): the labels' step-to-step
-// jumps, which the observation does not predict, shrink by 1 - S.
+// jumps shrink by 1 - S.
 //
 // Writes DIR/log.csv (one row per iteration: the reward, the terrain level and the update's
 // losses, for tools/plot_analysis.py --training), DIR/checkpoint.cmoe every K iterations and at

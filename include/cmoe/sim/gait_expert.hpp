@@ -35,15 +35,17 @@
 /// robot's foot instead. reset() after every episode start.
 ///
 /// The labels jump from one policy step to the next: the computed torque corrects the legs
-/// towards the gait's plan at `tracking_bandwidth`, and the plan's position is not in a
-/// policy's observation. Fitted from the observation, about 0.1 of the labels' variance of 0.77
-/// (in action units) is left unexplained however much of the history or of the gait's own
-/// phase the fit is given (docs/results.md). `label_smoothing` s moves the label towards the
+/// towards the gait's plan at `tracking_bandwidth`, and the plan is not in a policy's
+/// observation. On the flat runway the default labels' variance is 0.47 (action units), of
+/// which a white part of about 0.07 changes independently from step to step; an MLP fitted
+/// from the newest frame and the heights leaves 0.055 of it, from the whole observation 0.042
+/// (tools/fit_labels.py, docs/results.md). `label_smoothing` s moves the label towards the
 /// action executed at the previous policy step, which the observation shows:
 ///
 ///     label = s a_prev + (1 - s) a
 ///
-/// so that the part of the label no observation predicts shrinks by (1 - s).
+/// so that the label's step-to-step jumps shrink by (1 - s). (It also carries an error of the
+/// executed action into the next label: the labels then bear noise less well.)
 
 #include "cmoe/core/status.hpp"
 #include "cmoe/core/types.hpp"
@@ -131,9 +133,10 @@ class GaitExpert {
   /// The label at the simulator's state (12 actions in the adapter's joint order, finite,
   /// within the robot's action clip): see the file comment. `robot` is the description whose
   /// PD gains, default pose, action scale and decimation the task uses. `previous`, when given,
-  /// is the action executed at the previous policy step (12, finite: the task's
-  /// RobotState::action), towards which `label_smoothing` moves the label; without it, or
-  /// with label_smoothing 0, the label is the gait's alone.
+  /// is the action executed at the previous policy step (12: the task's RobotState::action),
+  /// taken within the action clip, towards which `label_smoothing` moves the label (a
+  /// non-finite entry leaves its joint's label); without it, or with label_smoothing 0, the
+  /// label is the gait's alone.
   void label(const Sim& sim, const RobotDescription& robot, VectorRef<double> action,
              const Vector<double>* previous = nullptr) {
     CMOE_ASSERT(action.size() == 12 && robot.n_joints() == 12, "GaitExpert::label: 12 joints");
