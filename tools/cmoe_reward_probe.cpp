@@ -64,8 +64,7 @@ int usage() {
 
 int main(int argc, char** argv) {
   using namespace cmoe;
-  double episodes = 64, max_steps = 500, std_dev = 0.5, seed = 3, difficulty = 0.0, lift_wait = 0, smoothing = 0;
-  bool lift_wait_given = false;
+  double episodes = 64, max_steps = 500, std_dev = 0.5, seed = 3, difficulty = 0.0, smoothing = 0, lift_wait = 0;
   ScriptedGaitConfig gait_config = terrain_aware_gait();
   std::string terrain_name = "flat", disturbances = "on", expert_replan = "restart", dump_path;
   ExpertReplan replan = ExpertReplan::Restart;
@@ -79,7 +78,7 @@ int main(int argc, char** argv) {
     if (a == "--terrain" && i + 1 < argc) terrain_name = argv[++i];
     else if (a == "--disturbances" && i + 1 < argc) disturbances = argv[++i];
     else if (a == "--expert-replan" && i + 1 < argc) expert_replan = argv[++i];
-    else if (a == "--expert-lift-wait" && number(lift_wait)) lift_wait_given = true;
+    else if (a == "--expert-lift-wait" && number(lift_wait)) gait_config.lift_wait = lift_wait;
     else if (a == "--expert-smoothing" && number(smoothing)) {}
     else if (a == "--dump-labels" && i + 1 < argc) dump_path = argv[++i];
     else if (a == "--expert-gait" && i + 1 < argc) {
@@ -114,7 +113,6 @@ int main(int argc, char** argv) {
   GaitExpertConfig xc;
   xc.replan = replan;
   xc.gait = gait_config;
-  if (lift_wait_given) xc.gait.lift_wait = lift_wait;
   xc.label_smoothing = smoothing;
   if (Status s = validate(xc); !s) {
     std::fprintf(stderr, "--expert-lift-wait, --expert-gait, --expert-smoothing: %s\n", s.message().c_str());
