@@ -199,6 +199,24 @@ if(TARGET cmoe_reward_probe)
   add_test(NAME tool_cmoe_reward_probe_dump
            COMMAND cmoe_reward_probe --episodes 3 --steps 30 --disturbances off --dump-labels ${CMOE_TEST_TMP_DIR}/labels.bin)
   set_tests_properties(tool_cmoe_reward_probe_dump PROPERTIES FIXTURES_SETUP labels_dump)
+  # the policy row: with --policy-mix 1 it executes the labels, so it visits the expert row's
+  # states and dumps the same records, byte for byte; with 0 the model drives
+  set(_probe_policy ${PROJECT_SOURCE_DIR}/models/cmoe_small_harness.cmoe)
+  add_test(NAME tool_cmoe_reward_probe_policy_mix1
+           COMMAND cmoe_reward_probe --episodes 3 --steps 30 --disturbances off --policy ${_probe_policy} --policy-mix 1
+                   --dump-labels ${CMOE_TEST_TMP_DIR}/labels_policy_mix1.bin)
+  set_tests_properties(tool_cmoe_reward_probe_policy_mix1 PROPERTIES FIXTURES_SETUP labels_policy_dump
+                       PASS_REGULAR_EXPRESSION "\npolicy +[0-9.]+ .*\\(policy [^\n]*mixed with the labels by 1.00: mse\\(mean, label\\) [0-9.]+ per step")
+  add_test(NAME tool_cmoe_reward_probe_policy_same_states
+           COMMAND ${CMAKE_COMMAND} -E compare_files ${CMOE_TEST_TMP_DIR}/labels.bin ${CMOE_TEST_TMP_DIR}/labels_policy_mix1.bin)
+  set_tests_properties(tool_cmoe_reward_probe_policy_same_states PROPERTIES FIXTURES_REQUIRED "labels_dump;labels_policy_dump")
+  add_test(NAME tool_cmoe_reward_probe_policy_drives
+           COMMAND cmoe_reward_probe --episodes 2 --steps 20 --disturbances off --policy ${_probe_policy})
+  set_tests_properties(tool_cmoe_reward_probe_policy_drives PROPERTIES
+                       PASS_REGULAR_EXPRESSION "mixed with the labels by 0.00: mse\\(mean, label\\) [0-9.]+ per step")
+  add_test(NAME tool_cmoe_reward_probe_bad_policy_mix COMMAND cmoe_reward_probe --policy ${_probe_policy} --policy-mix 1.5)
+  add_test(NAME tool_cmoe_reward_probe_bad_policy COMMAND cmoe_reward_probe --policy ${CMAKE_CURRENT_LIST_FILE})
+  set_tests_properties(tool_cmoe_reward_probe_bad_policy_mix tool_cmoe_reward_probe_bad_policy PROPERTIES WILL_FAIL TRUE)
   find_program(CMOE_SYSTEM_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
   if(CMOE_SYSTEM_PYTHON AND CMOE_EXTERNAL_TESTS)
     add_test(NAME tool_fit_labels

@@ -12,13 +12,17 @@
 //                target whose PD torque averages the gait's along a look-ahead of the step)
 //   expert_noise the labels plus Gaussian noise of --std (what imitation's expert-driven
 //                environments do with a policy of that std)
+//   policy       with --policy MODEL: the model's action mean, mixed with the labels by
+//                --policy-mix F (F label + (1 - F) mean; 0 by default: the model drives), the
+//                expert labelling the states it visits (DAgger's rollout); its row also gives
+//                mse(mean, label) over the steps
 // Per controller: the mean episode length, the reward per step, the worst single step and the
 // forward speed, then each reward term's mean per step.
 //
 //   cmoe_reward_probe [--episodes N] [--steps T] [--std S] [--seed S] [--terrain flat|...]
 //                     [--difficulty D] [--disturbances on|off] [--expert-replan restart|continue]
 //                     [--expert-lift-wait F] [--expert-gait NAME=VALUE]... [--expert-smoothing S]
-//                     [--dump-labels FILE]
+//                     [--dump-labels FILE] [--policy MODEL] [--policy-mix F]
 //
 // --disturbances off leaves out the random forces on the base and the pushes, and
 // --expert-replan sets how the expert takes up a plan the robot has left and --expert-lift-wait
@@ -27,8 +31,10 @@
 // of the same names; the `aware` and `aware_pd` rows run the gait with the same parameters).
 // --dump-labels FILE writes the `expert` row's policy observations and labels, for
 // tools/fit_labels.py: the 8 bytes "CMOELBL1", int32 observation size and action count, then
-// per policy step float32 [actor observation, label, episode index].
+// per policy step float32 [actor observation, label, episode index]; with --policy, the
+// `policy` row's instead (the states the model visits, labelled).
 
+#include "cmoe/sim/benchmark.hpp"
 #include "cmoe/sim/gait_expert.hpp"
 #include "cmoe/sim/kinematic_harness.hpp"
 #include "cmoe/sim/locomotion_task.hpp"
@@ -56,7 +62,8 @@ int usage() {
   std::fprintf(stderr,
                "usage: cmoe_reward_probe [--episodes N] [--steps T] [--std S] [--seed S] [--terrain NAME] [--difficulty D]\n"
                "         [--disturbances on|off] [--expert-replan restart|continue] [--expert-lift-wait F]\n"
-               "         [--expert-gait NAME=VALUE]... [--expert-smoothing S] [--dump-labels FILE]\n");
+               "         [--expert-gait NAME=VALUE]... [--expert-smoothing S] [--dump-labels FILE]\n"
+               "         [--policy MODEL] [--policy-mix F]\n");
   return 2;
 }
 
@@ -64,9 +71,10 @@ int usage() {
 
 int main(int argc, char** argv) {
   using namespace cmoe;
-  double episodes = 64, max_steps = 500, std_dev = 0.5, seed = 3, difficulty = 0.0, smoothing = 0, lift_wait = 0;
+  double episodes = 64, max_steps = 500, std_dev = 0.5, seed = 3, difficulty = 0.0, smoothing = 0, lift_wait = 0,
+         policy_mix = 0;
   ScriptedGaitConfig gait_config = terrain_aware_gait();
-  std::string terrain_name = "flat", disturbances = "on", expert_replan = "restart", dump_path;
+  std::string terrain_name = "flat", disturbances = "on", expert_replan = "restart", dump_path, policy_path;
   ExpertReplan replan = ExpertReplan::Restart;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -81,6 +89,8 @@ int main(int argc, char** argv) {
     else if (a == "--expert-lift-wait" && number(lift_wait)) gait_config.lift_wait = lift_wait;
     else if (a == "--expert-smoothing" && number(smoothing)) {}
     else if (a == "--dump-labels" && i + 1 < argc) dump_path = argv[++i];
+    else if (a == "--policy" && i + 1 < argc) policy_path = argv[++i];
+    else if (a == "--policy-mix" && number(policy_mix)) {}
     else if (a == "--expert-gait" && i + 1 < argc) {
       std::string name;
       double x = 0;
@@ -104,10 +114,10 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (!(episodes >= 1 && episodes <= 1e6 && max_steps >= 1 && max_steps <= 1e6 && std_dev >= 0 && std_dev <= 10 &&
-        difficulty >= 0 && difficulty <= 1 && seed >= 0) ||
+        difficulty >= 0 && difficulty <= 1 && seed >= 0 && policy_mix >= 0 && policy_mix <= 1) ||
       (disturbances != "on" && disturbances != "off") || !expert_replan_from_string(expert_replan, replan)) {
     std::fprintf(stderr, "--episodes, --steps: >= 1; --std in [0, 10]; --difficulty in [0, 1]; --seed >= 0;"
-                         " --disturbances: on or off; --expert-replan: restart or continue\n");
+                         " --policy-mix in [0, 1]; --disturbances: on or off; --expert-replan: restart or continue\n");
     return 2;
   }
   GaitExpertConfig xc;
@@ -118,6 +128,10 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "--expert-lift-wait, --expert-gait, --expert-smoothing: %s\n", s.message().c_str());
     return 2;
   }
+  ActorCritic<float> model;
+  if (!policy_path.empty() && !cmoe_tools::load_harness_model(policy_path, model)) return 1;
+  const int n_modes = policy_path.empty() ? 6 : 7;
+  const int dump_mode = policy_path.empty() ? 4 : 6;
   Rng terrain_rng(static_cast<std::uint64_t>(seed));
   auto field = std::make_shared<Heightfield>(make_runway(terrain, difficulty, terrain_rng).field);
   const RobotDescription robot = g1_description();
@@ -135,10 +149,11 @@ int main(int argc, char** argv) {
   std::printf("# the training task on a %s runway (difficulty %.2f), %g episodes of at most %g steps%s\n",
               terrain_name.c_str(), difficulty, episodes, max_steps, disturbances == "off" ? ", no disturbances" : "");
   std::printf("%-12s %9s %12s %12s %9s\n", "controller", "length", "reward/step", "worst step", "speed");
-  const char* names[] = {"zero", "noise", "aware", "aware_pd", "expert", "expert_noise"};
-  std::array<Probe, 6> probes{};
-  std::array<Index, 6> replans{};
-  for (int mode = 0; mode < 6; ++mode) {
+  const char* names[] = {"zero", "noise", "aware", "aware_pd", "expert", "expert_noise", "policy"};
+  std::array<Probe, 7> probes{};
+  std::array<Index, 7> replans{};
+  double label_mse = 0;
+  for (int mode = 0; mode < n_modes; ++mode) {
     KinematicHarness sim;
     if (Status s = sim.set_terrain(field); !s) {
       std::fprintf(stderr, "%s\n", s.message().c_str());
@@ -155,6 +170,8 @@ int main(int argc, char** argv) {
     JointCommand held = JointCommand::zeros(12);
     GaitExpert<KinematicHarness> expert(xc);
     Vector<float> obs(task.layout().actor_size), record(task.layout().actor_size + 13);
+    const BatchController policy = mode == 6 ? model_controller(model, 1) : BatchController{};
+    Matrix<float> obs_batch(task.layout().actor_size, 1), mean;
     for (int e = 0; e < static_cast<int>(episodes); ++e) {
       EpisodeSpec sp;
       sp.x = 1.0;
@@ -177,7 +194,7 @@ int main(int argc, char** argv) {
           o = task.step_with_commands(sim, a, [&](const KinematicHarness& h, JointCommand& c) { gait.command(h, c); }, rng);
         } else if (mode >= 4) {
           expert.label(sim, robot, a, &task.state().action);
-          if (mode == 4 && dump) {
+          if (mode == dump_mode && dump) {
             task.actor_observation(obs);
             record << obs, a.cast<float>(), static_cast<float>(e);
             if (std::fwrite(record.data(), sizeof(float), static_cast<std::size_t>(record.size()), dump.get()) !=
@@ -188,6 +205,16 @@ int main(int argc, char** argv) {
           }
           if (mode == 5)
             for (Index i = 0; i < 12; ++i) a(i) += std_dev * rng.normal();
+          if (mode == 6) {
+            task.actor_observation(obs);
+            obs_batch.col(0) = obs;
+            policy(obs_batch, mean);
+            for (Index i = 0; i < 12; ++i) {
+              const double m = static_cast<double>(mean(i, 0));
+              label_mse += (m - a(i)) * (m - a(i)) / 12;
+              a(i) = policy_mix * a(i) + (1 - policy_mix) * m;
+            }
+          }
           o = task.step_with_commands(sim, a, [&](const KinematicHarness& h, JointCommand&) { expert.observe(h); }, rng);
         } else {
           // the action whose targets give, with the nominal gains and no feed-forward torque,
@@ -230,12 +257,17 @@ int main(int argc, char** argv) {
               " label smoothing %.2f, tracking bandwidth %.1f rad/s)\n",
               static_cast<long>(replans[4]), static_cast<long>(replans[5]), episodes, expert_replan.c_str(), xc.label_smoothing,
               xc.gait.tracking_bandwidth);
+  if (n_modes == 7)
+    std::printf("(policy %s, mixed with the labels by %.2f: mse(mean, label) %.4f per step; the expert took up its plan"
+                " again %ld times)\n",
+                policy_path.c_str(), policy_mix, label_mse / probes[6].steps, static_cast<long>(replans[6]));
   std::printf("\nper step, by term:\n%-24s", "term");
-  for (const char* n : names) std::printf(" %12s", n);
+  for (int m = 0; m < n_modes; ++m) std::printf(" %12s", names[m]);
   std::printf("\n");
   for (int k = 0; k < kRewardTermCount; ++k) {
     std::printf("%-24s", to_string(static_cast<RewardTerm>(k)));
-    for (const Probe& p : probes) std::printf(" %+12.5f", p.terms[static_cast<std::size_t>(k)] / p.steps);
+    for (int m = 0; m < n_modes; ++m)
+      std::printf(" %+12.5f", probes[static_cast<std::size_t>(m)].terms[static_cast<std::size_t>(k)] / probes[static_cast<std::size_t>(m)].steps);
     std::printf("\n");
   }
   return 0;
