@@ -299,29 +299,34 @@ if(TARGET cmoe_train)
   add_test(NAME tool_cmoe_train_bad_expert_gait_name COMMAND cmoe_train --imitation 1 --expert-gait clearence=0.09 --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_expert_gait_value COMMAND cmoe_train --imitation 1 --expert-gait clearance=0 --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_expert_smoothing COMMAND cmoe_train --imitation 1 --expert-smoothing 1 --out ${_train}/d)
+  add_test(NAME tool_cmoe_train_replay_steps_without_buffer COMMAND cmoe_train --imitation 1 --imitation-replay-steps 2 --out ${_train}/d)
+  add_test(NAME tool_cmoe_train_replay_without_imitation COMMAND cmoe_train --imitation-replay 64 --imitation-replay-steps 2 --out ${_train}/d)
+  add_test(NAME tool_cmoe_train_bad_replay COMMAND cmoe_train --imitation 1 --imitation-replay -1 --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_harness_name COMMAND cmoe_train --harness slip_tolerence=0.02 --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_harness_value COMMAND cmoe_train --harness slip_tolerance=1 --out ${_train}/d)
   set_tests_properties(tool_cmoe_train_bad_widths tool_cmoe_train_bad_switch tool_cmoe_train_bad_std
                        tool_cmoe_train_bad_reward tool_cmoe_train_share_without_imitation tool_cmoe_train_bad_share
                        tool_cmoe_train_bad_disturbances tool_cmoe_train_bad_mix tool_cmoe_train_bad_expert_iterations
                        tool_cmoe_train_bad_expert_gait_name tool_cmoe_train_bad_expert_gait_value tool_cmoe_train_bad_expert_observed
-                       tool_cmoe_train_bad_expert_smoothing
+                       tool_cmoe_train_bad_expert_smoothing tool_cmoe_train_replay_steps_without_buffer
+                       tool_cmoe_train_replay_without_imitation tool_cmoe_train_bad_replay
                        tool_cmoe_train_bad_replan tool_cmoe_train_bad_hold tool_cmoe_train_bad_lift_wait
                        tool_cmoe_train_bad_harness_name tool_cmoe_train_bad_harness_value PROPERTIES WILL_FAIL TRUE)
   # imitation of the scripted gait: the log's weight holds for --imitation-hold iterations, then
   # falls to 0 at --imitation-iterations (2, 2, then 1 half-way from 1 to 3; the expert mixed
   # into every action, its share on its own schedule, keeping its phase when it takes up a plan
   # again and waiting for the robot's foot, the learner observing its own actions; two harness
-  # overrides: half the legs' disagreement left to the feet, which then slide only beyond 2 cm)
+  # overrides: half the legs' disagreement left to the feet, which then slide only beyond 2 cm;
+  # DAgger's replay of the aggregated samples, its loss in the log's last column)
   add_test(NAME tool_cmoe_train_imitation
            COMMAND cmoe_train --iterations 3 --envs 8 --steps 4 --imitation 2 --imitation-iterations 3 --imitation-hold 1
                    --expert-share 0.5 --expert-mix actions --expert-iterations 4 --expert-replan continue
-                   --expert-lift-wait 0.2 --expert-observed policy --expert-smoothing 0.3 --harness joint_compliance=0.5 --harness slip_tolerance=0.02 --init-std 0.05 --entropy-coef 0 --commands forward --disturbances off
+                   --expert-lift-wait 0.2 --expert-observed policy --expert-smoothing 0.3 --imitation-replay 64 --imitation-replay-steps 2 --harness joint_compliance=0.5 --harness slip_tolerance=0.02 --init-std 0.05 --entropy-coef 0 --commands forward --disturbances off
                    --out ${_train}/f)
   add_test(NAME tool_cmoe_train_imitation_log COMMAND ${CMAKE_COMMAND} -E cat ${_train}/f/log.csv)
   set_tests_properties(tool_cmoe_train_imitation PROPERTIES FIXTURES_SETUP train_f)
   set_tests_properties(tool_cmoe_train_imitation_log PROPERTIES FIXTURES_REQUIRED train_f
-                       PASS_REGULAR_EXPRESSION "imitation_loss\n1,[^\n]*,2,[0-9.e+-]+\n2,[^\n]*,2,[0-9.e+-]+\n3,[^\n]*,1,[0-9.e+-]+\n")
+                       PASS_REGULAR_EXPRESSION "imitation_loss,replay_loss\n1,[^\n]*,2,[0-9.e+-]+,[0-9.e+-]*[1-9][0-9.e+-]*\n2,[^\n]*,2,[0-9.e+-]+,[0-9.e+-]*[1-9][0-9.e+-]*\n3,[^\n]*,1,[0-9.e+-]+,[0-9.e+-]*[1-9][0-9.e+-]*\n")
   add_test(NAME tool_cmoe_train_official
            COMMAND cmoe_train --size official --variant vanilla_moe --iterations 1 --envs 4 --steps 2
                    --reward action_rate=-0.01 --out ${_train}/e)

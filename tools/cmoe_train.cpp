@@ -14,7 +14,7 @@
 //              [--commands mixed|forward] [--expert-mix environments|actions] [--expert-iterations K]
 //              [--expert-replan continue|restart] [--expert-lift-wait F] [--disturbances on|off]
 //              [--harness NAME=VALUE]... [--expert-gait NAME=VALUE]... [--expert-observed executed|policy]
-//              [--expert-smoothing S]
+//              [--expert-smoothing S] [--imitation-replay N] [--imitation-replay-steps K]
 //
 // --size small (the default) is the configuration for a 2-core machine (see small_config);
 // --size official is the authors' sizes and settings. The flags after --quiet override either.
@@ -53,6 +53,11 @@
 // --expert-smoothing S (0 by default) moves every label towards the action executed at the
 // previous step, S of the way (GaitExpertConfig::label_smoothing): the labels' step-to-step
 // jumps shrink by 1 - S.
+// --imitation-replay N keeps the last N samples' observations and labels (DAgger's aggregated
+// data set; 0, the default: none) and --imitation-replay-steps K (with it) adds K steps of the
+// imitation loss alone per iteration on minibatches drawn from them (PpoConfig::
+// imitation_replay); the replay's mean loss is the log's replay_loss. A resumed run starts
+// with an empty buffer.
 //
 // Writes DIR/log.csv (one row per iteration: the reward, the terrain level and the update's
 // losses, for tools/plot_analysis.py --training), DIR/checkpoint.cmoe every K iterations and at
@@ -105,7 +110,7 @@ int usage() {
                "         [--commands mixed|forward] [--expert-mix environments|actions] [--expert-iterations K]\n"
                "         [--expert-replan continue|restart] [--expert-lift-wait F] [--disturbances on|off]\n"
                "         [--harness NAME=VALUE]... [--expert-gait NAME=VALUE]... [--expert-observed executed|policy]\n"
-               "         [--expert-smoothing S]\n");
+               "         [--expert-smoothing S] [--imitation-replay N] [--imitation-replay-steps K]\n");
   return 2;
 }
 
@@ -164,7 +169,7 @@ int main(int argc, char** argv) {
   double envs = 256, iterations = 500, steps = 24, threads = 2, seed = 1, every = 25;
   const double unset = std::numeric_limits<double>::quiet_NaN();
   double init_std = unset, epochs = unset, lr = unset, imitation = 0, imitation_iterations = unset, expert_share = 0, entropy_coef = unset;
-  double expert_iterations = unset, imitation_hold = 0, lift_wait = 0, label_smoothing = 0;
+  double expert_iterations = unset, imitation_hold = 0, lift_wait = 0, label_smoothing = 0, replay = 0, replay_steps = 0;
   std::vector<cmoe::Index> actor_hidden, critic_hidden;
   std::vector<std::pair<cmoe::RewardTerm, double>> reward_weights;  // --reward, in order
   bool quiet = false, fixed_std = false;
@@ -225,6 +230,8 @@ int main(int argc, char** argv) {
     else if (a == "--expert-replan" && i + 1 < argc) expert_replan = argv[++i];
     else if (a == "--expert-observed" && i + 1 < argc) expert_observed = argv[++i];
     else if (a == "--expert-smoothing" && number(label_smoothing)) {}
+    else if (a == "--imitation-replay" && number(replay)) {}
+    else if (a == "--imitation-replay-steps" && number(replay_steps)) {}
     else if (a == "--expert-lift-wait" && number(lift_wait)) {
       expert_gait.lift_wait = lift_wait;
       gait_overrides["lift_wait"] = lift_wait;
@@ -359,6 +366,15 @@ int main(int argc, char** argv) {
   auto share_at = [&](std::int64_t i) { return expert_share * falling(i, 0.0, expert_iterations); };
   const cmoe::ExpertMix mix = expert_mix == "actions" ? cmoe::ExpertMix::Actions : cmoe::ExpertMix::Environments;
   pc.imitation_coef = imitation;
+  if (!(replay >= 0 && replay <= 67108864 && replay == std::floor(replay)) ||
+      !(replay_steps >= 0 && replay_steps <= 100000 && replay_steps == std::floor(replay_steps)) ||
+      (replay_steps > 0 && !(replay > 0 && imitation > 0))) {
+    std::fprintf(stderr, "--imitation-replay: a whole number in [0, 2^26]; --imitation-replay-steps: a whole number in [0, 100000],"
+                         " with --imitation-replay and --imitation\n");
+    return 2;
+  }
+  pc.imitation_replay = static_cast<cmoe::Index>(replay);
+  pc.imitation_replay_steps = static_cast<cmoe::Index>(replay_steps);
   auto runner = cmoe::make_on_policy_runner(model, *env.value(), pc);
   if (!runner) {
     std::fprintf(stderr, "%s\n", runner.error().message().c_str());
@@ -381,6 +397,7 @@ int main(int argc, char** argv) {
                {"expert_mix", expert_mix}, {"expert_iterations", expert_iterations},
                {"expert_replan", expert_replan}, {"expert_lift_wait", expert_gait.lift_wait}, {"expert_gait", gait_overrides},
                {"expert_observed", cmoe::to_string(observed)}, {"expert_label_smoothing", label_smoothing},
+               {"imitation_replay", pc.imitation_replay}, {"imitation_replay_steps", pc.imitation_replay_steps},
                {"harness", harness_overrides},
                {"commands", commands}, {"disturbances", disturbances}};
   if (!resume.empty()) {
@@ -406,7 +423,7 @@ int main(int argc, char** argv) {
   }
   if (first == 0)
     log << "iteration,mean_reward,mean_episode_return,mean_episode_length,terrain_level,surrogate_loss,value_loss,"
-           "contrastive_loss,estimator_loss,kl,learning_rate,action_std,collection_s,update_s,imitation_coef,imitation_loss\n";
+           "contrastive_loss,estimator_loss,kl,learning_rate,action_std,collection_s,update_s,imitation_coef,imitation_loss,replay_loss\n";
   std::fprintf(stderr, "cmoe_train: %s (%s, %ld parameters), %ld environments x %ld steps, %ld threads, seed %ld, iterations %ld..%ld\n",
                variant_name.c_str(), size.c_str(), static_cast<long>(cmoe::parameter_count(model)), static_cast<long>(ec.n_envs),
                static_cast<long>(pc.n_steps), static_cast<long>(ec.threads), static_cast<long>(ec.seed), static_cast<long>(first),
@@ -436,11 +453,11 @@ int main(int argc, char** argv) {
     const double level = env.value()->mean_level();
     reward_avg = i == first ? it.mean_reward : 0.9 * reward_avg + 0.1 * it.mean_reward;
     char row[512];
-    std::snprintf(row, sizeof row, "%ld,%.6g,%.6g,%.6g,%.4f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.4g,%.3f,%.3f,%.4g,%.6g\n", static_cast<long>(i + 1),
+    std::snprintf(row, sizeof row, "%ld,%.6g,%.6g,%.6g,%.4f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.4g,%.3f,%.3f,%.4g,%.6g,%.6g\n", static_cast<long>(i + 1),
                   it.mean_reward, it.mean_episode_return, it.mean_episode_length, level, it.update.surrogate_loss,
                   it.update.value_loss, it.update.contrastive_loss, it.update.state_estimator_loss + it.update.terrain_estimator_loss,
                   it.update.kl_mean, it.update.learning_rate, static_cast<double>(model.std.mean()), it.collection_seconds,
-                  it.update_seconds, coef, it.update.imitation_loss);
+                  it.update_seconds, coef, it.update.imitation_loss, it.update.replay_loss);
     log << row << std::flush;
     const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const double per = elapsed / static_cast<double>(i + 1 - first);

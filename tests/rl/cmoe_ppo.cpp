@@ -312,3 +312,141 @@ TEST_CASE("update refuses a storage, model or permutation it was not made for") 
   }
   CHECK(unchanged());
 }
+
+// ---- DAgger's aggregation: the replay buffer and its imitation steps ----
+
+TEST_CASE("imitation_loss_gradient equals central finite differences of coef mse(mu, label)") {
+  for (const char* variant : {"cmoe", "base"}) {
+    INFO("variant " << std::string(variant));
+    const Json& c = golden("ppo.json")["update_imitation"][variant];
+    ActorCritic<double> m = fixture_model_double(c["config"]);
+    const RolloutStorage<double> st = storage_from(m, c);
+    const Index B = 5;
+    const Matrix<double> obs = st.actor_obs.leftCols(B), labels = st.expert_actions.leftCols(B);
+    auto ws = make_workspace(m, B, WorkspaceKind::Training);
+    ActorCriticGrad<double> g(m);
+    set_zero(g);
+    Matrix<double> d_mu;
+    const double coef = 0.7;
+    const double loss = imitation_loss_gradient(m, ws, obs, labels, coef, g, d_mu);
+    CHECK(loss > 0.0);
+    auto loss_at = [&](ActorCritic<double>& mm) {
+      auto w = make_workspace(mm, B, WorkspaceKind::Inference);
+      const Matrix<double> mu = act(mm, w, obs);
+      return coef * (mu - labels).squaredNorm() / static_cast<double>(mu.size());
+    };
+    CHECK(loss == doctest::Approx(loss_at(m)).epsilon(1e-12));
+    auto params = tensors(m);
+    auto grads = tensors(g);
+    REQUIRE(params.size() == grads.size());
+    int checked = 0;
+    for (std::size_t t = 0; t < params.size(); ++t) {
+      INFO("parameter " << params[t].name);
+      const std::string& n = params[t].name;
+      const bool policy = n.rfind("actor.", 0) == 0 || n.rfind("gating_network.", 0) == 0 ||
+                          (n.rfind("experts.", 0) == 0 && n.find(".actor.") != std::string::npos);
+      if (!policy) {
+        // the estimators' outputs are constants; critics, std and the contrastive head get nothing
+        CHECK(grads[t].flat().isZero(0.0));
+        continue;
+      }
+      auto p = params[t].flat();
+      const Index n_el = p.size();
+      for (Index k = 0; k < n_el; k += std::max<Index>(1, n_el / 7)) {
+        const double x = p(k), h = 1e-6;
+        p(k) = x + h;
+        const double up = loss_at(m);
+        p(k) = x - h;
+        const double down = loss_at(m);
+        p(k) = x;
+        const double fd = (up - down) / (2 * h);
+        CHECK(grads[t].flat()(k) == doctest::Approx(fd).epsilon(1e-6).scale(1e-6));
+        ++checked;
+      }
+    }
+    CHECK(checked > 20);
+  }
+}
+
+TEST_CASE("the replay buffer keeps the newest samples, oldest first, and leaves out non-finite ones") {
+  const Json& c = golden("ppo.json")["update_imitation"]["cmoe"];
+  ActorCritic<double> m = fixture_model_double(c["config"]);
+  RolloutStorage<double> st = storage_from(m, c);
+  const Index N = st.size();
+  PpoConfig cfg = config_from(c);
+  cfg.imitation_replay = N + N / 2;
+  cfg.imitation_replay_steps = 3;
+  CmoePpo<double> ppo(m, cfg, N);
+  Rng rng(2);
+  const PpoUpdateStats s1 = ppo.update(m, st, rng);
+  REQUIRE(s1.status.ok());
+  CHECK(s1.replay_samples == N);
+  CHECK(s1.replay_steps == 3);
+  CHECK(s1.replay_loss > 0.0);
+  CHECK(ppo.replay_observations() == st.actor_obs);
+  CHECK(ppo.replay_labels() == st.expert_actions);
+  // a second rollout wraps the ring round: the last N / 2 of the first, then all of the second
+  RolloutStorage<double> st2 = st;
+  st2.actor_obs.array() += 1.0;
+  st2.expert_actions.array() *= 0.5;
+  const PpoUpdateStats s2 = ppo.update(m, st2, rng);
+  CHECK(s2.replay_samples == N + N / 2);
+  const Matrix<double> o = ppo.replay_observations(), l = ppo.replay_labels();
+  REQUIRE(o.cols() == N + N / 2);
+  CHECK(o.leftCols(N / 2) == st.actor_obs.rightCols(N / 2));
+  CHECK(o.rightCols(N) == st2.actor_obs);
+  CHECK(l.leftCols(N / 2) == st.expert_actions.rightCols(N / 2));
+  CHECK(l.rightCols(N) == st2.expert_actions);
+  CHECK(ppo.replay_optimizer().step_count() == 6);
+  // a sample whose label or observation is not finite stays out of the buffer
+  CmoePpo<double> ppo3(m, cfg, N);
+  RolloutStorage<double> st3 = st;
+  st3.expert_actions(2, 4) = std::numeric_limits<double>::quiet_NaN();
+  st3.actor_obs(0, 9) = std::numeric_limits<double>::infinity();
+  ppo3.update(m, st3, rng);
+  CHECK(ppo3.replay_size() == N - 2);
+  CHECK(ppo3.replay_observations().allFinite());
+  CHECK(ppo3.replay_labels().allFinite());
+}
+
+TEST_CASE("the replay steps fit the labels better than the update alone, and only with a buffer") {
+  const Json& c = golden("ppo.json")["update_imitation"]["base"];
+  const ActorCritic<double> start = fixture_model_double(c["config"]);
+  const RolloutStorage<double> st = storage_from(start, c);
+  const Index N = st.size();
+  auto fit = [&](Index steps) {
+    ActorCritic<double> m = start;
+    PpoConfig cfg = config_from(c);
+    cfg.schedule = LrSchedule::Fixed;
+    cfg.imitation_replay = steps > 0 ? 4 * N : 0;
+    cfg.imitation_replay_steps = steps;
+    CmoePpo<double> ppo(m, cfg, N);
+    Rng rng(3);
+    PpoUpdateStats s;
+    for (int k = 0; k < 10; ++k) s = ppo.update(m, st, rng);
+    REQUIRE(s.status.ok());
+    CHECK(s.replay_steps == steps);
+    auto ws = make_workspace(m, N, WorkspaceKind::Inference);
+    const Matrix<double> mu = act(m, ws, st.actor_obs);
+    return (mu - st.expert_actions).squaredNorm() / static_cast<double>(mu.size());
+  };
+  auto ws0 = make_workspace(start, N, WorkspaceKind::Inference);
+  const double before = (act(start, ws0, st.actor_obs) - st.expert_actions).squaredNorm() /
+                        static_cast<double>(st.expert_actions.size());
+  const double plain = fit(0), replayed = fit(20);
+  MESSAGE("mse(mu, label): before " << before << ", 10 updates " << plain << ", with 20 replay steps each "
+                                    << replayed);
+  CHECK(replayed < 0.5 * plain);
+  CHECK(replayed < 0.5 * before);
+  // validate() refuses what cannot work
+  PpoConfig bad = config_from(c);
+  bad.imitation_replay_steps = 5;
+  CHECK_FALSE(validate(bad).ok());
+  bad.imitation_replay = -1;
+  CHECK_FALSE(validate(bad).ok());
+  bad.imitation_replay = 100;
+  bad.imitation_replay_steps = -1;
+  CHECK_FALSE(validate(bad).ok());
+  bad.imitation_replay_steps = 5;
+  CHECK(validate(bad).ok());
+}

@@ -26,6 +26,13 @@
 ///
 /// A minibatch whose loss or gradient is not finite takes no main step (counted in
 /// `n_skipped`, reported in `status`) instead of spreading NaN into the parameters.
+///
+/// With `imitation_replay` (DAgger's aggregated data set, PpoConfig), after the epochs the
+/// update appends its samples' actor observations and labels to the trainer's ring buffer and
+/// takes `imitation_replay_steps` more steps of imitation_coef mse(mu, label) alone
+/// (imitation_loss_gradient()) on minibatches drawn uniformly from it, with an Adam of their
+/// own; their indices come from the update's Rng (or, with the caller's permutation and noise,
+/// from the trainer's own, seeded once). Without it the update is the one above, bit for bit.
 
 #include "cmoe/contrastive/swav_loss.hpp"
 #include "cmoe/core/config.hpp"
@@ -42,6 +49,7 @@
 #include "cmoe/rl/ppo.hpp"
 #include "cmoe/rl/rollout_storage.hpp"
 
+#include <algorithm>   // min
 #include <cmath>       // isfinite
 #include <cstdint>     // int64_t
 #include <functional>  // function
@@ -63,6 +71,9 @@ struct PpoUpdateStats {
   double kld = 0;
   double terrain_estimator_loss = 0;  ///< L_AE (not Vanilla MoE)
   double imitation_loss = 0;          ///< mse(mu, expert action) (imitation_coef > 0)
+  double replay_loss = 0;             ///< mse(mu, label) of the replay steps, before each step
+  Index replay_samples = 0;           ///< samples in the replay buffer after the update
+  Index replay_steps = 0;             ///< replay steps taken
   double kl_mean = 0;                 ///< mean KL(acting policy || current) before each step
   double clip_fraction = 0;
   double grad_norm = 0;               ///< global norm of the main gradient before clipping
@@ -108,6 +119,23 @@ void gather_columns(const Matrix<S>& src, const Index* idx, Index n, Matrix<S>& 
 }
 }  // namespace detail
 
+/// The imitation loss of DAgger's replay, coef mse(mu, labels) of the action mean at `obs`
+/// (n_actor_obs x B; z_H at its mean), returned; its gradient with respect to the actor and
+/// the gate is added into `grad` (the estimators' outputs are constants, the critic and the
+/// std get nothing). `ws` is a training workspace of batch B, `d_mu` (n_actions x B) scratch.
+template <class S>
+double imitation_loss_gradient(const ActorCritic<S>& m, ActorCriticWorkspace<S>& ws,
+                               const ConstMatrixRef<S>& obs, const ConstMatrixRef<S>& labels,
+                               double coef, ActorCriticGrad<S>& grad, Matrix<S>& d_mu) {
+  act(m, ws, obs);
+  const auto mu = action_mean(ws);
+  const double loss = coef * mse<S>(mu, labels);
+  d_mu.resize(mu.rows(), mu.cols());
+  mse_backward<S>(mu, labels, d_mu, static_cast<S>(coef));
+  actor_backward(m, ws, d_mu, grad);
+  return loss;
+}
+
 /// The trainer's state (learning rate, the three Adam optimisers) and its buffers, sized for one
 /// model and one batch size. The model is passed to every call and must keep its layout.
 template <class S>
@@ -147,6 +175,11 @@ class CmoePpo {
     d_sigma_ = d_sigma_entropy_ = Vector<S>::Zero(n_act);
     eps_policy_ = eps_state_ = eps_contrastive_ = Matrix<S>::Zero(nz, mb_);
     perm_.resize(static_cast<std::size_t>(mb_ * config.n_minibatches));
+    if (config.imitation_replay > 0) {
+      replay_obs_ = Matrix<S>::Zero(L.actor_size, config.imitation_replay);
+      replay_labels_ = Matrix<S>::Zero(n_act, config.imitation_replay);
+      replay_adam_ = Adam<S>(detail::policy_tensors(tensors(m)), main);
+    }
   }
 
   const PpoConfig& config() const noexcept { return config_; }
@@ -162,6 +195,12 @@ class CmoePpo {
   /// Sets the update counter (when restoring a checkpoint: it gates the prototypes' freeze).
   void set_updates(std::int64_t n) noexcept { updates_ = n; }
   Adam<S>& optimizer() noexcept { return adam_; }
+  /// The replay buffer (imitation_replay > 0): its samples, oldest first once it has wrapped
+  /// round (column i of the observations goes with column i of the labels).
+  Index replay_size() const noexcept { return replay_count_; }
+  Matrix<S> replay_observations() const { return replay_ordered(replay_obs_); }
+  Matrix<S> replay_labels() const { return replay_ordered(replay_labels_); }
+  const Adam<S>& replay_optimizer() const noexcept { return replay_adam_; }
   Adam<S>& state_estimator_optimizer() noexcept { return se_adam_; }
   Adam<S>& terrain_estimator_optimizer() noexcept { return te_adam_; }
   const Adam<S>& optimizer() const noexcept { return adam_; }
@@ -175,9 +214,11 @@ class CmoePpo {
     if (perm_.empty()) return not_made();
     random_permutation(rng, perm_);
     const ReparamNoise kind = config_.latent_noise;
-    return run(m, storage, [&rng, kind](LatentDraw, Index, Index, MatrixRef<S> eps) {
+    PpoUpdateStats stats = run(m, storage, [&rng, kind](LatentDraw, Index, Index, MatrixRef<S> eps) {
       draw_reparam_noise<S>(rng, kind, eps);
     });
+    if (stats.status.ok() || stats.n_steps > 0) replay(m, storage, rng, stats);
+    return stats;
   }
 
   /// One update with the caller's permutation (of 0 .. n_minibatches m - 1) and noise.
@@ -197,7 +238,9 @@ class CmoePpo {
         return bad;
       }
     perm_ = permutation;
-    return run(m, storage, noise);
+    PpoUpdateStats stats = run(m, storage, noise);
+    if (stats.status.ok() || stats.n_steps > 0) replay(m, storage, replay_rng_, stats);
+    return stats;
   }
 
  private:
@@ -402,6 +445,54 @@ class CmoePpo {
     return stats;
   }
 
+  // DAgger's aggregation: the update's samples into the ring buffer, then the replay steps
+  void replay(ActorCritic<S>& m, const RolloutStorage<S>& st, Rng& rng, PpoUpdateStats& stats) {
+    const PpoConfig& c = config_;
+    const Index cap = replay_obs_.cols();
+    if (cap == 0 || !(c.imitation_coef > 0)) return;
+    for (Index j = 0; j < st.size(); ++j) {
+      // a sample with a non-finite observation or label stays out (it would poison every step)
+      if (!st.actor_obs.col(j).allFinite() || !st.expert_actions.col(j).allFinite()) continue;
+      replay_obs_.col(replay_next_) = st.actor_obs.col(j);
+      replay_labels_.col(replay_next_) = st.expert_actions.col(j);
+      replay_next_ = (replay_next_ + 1) % cap;
+      replay_count_ = std::min(replay_count_ + 1, cap);
+    }
+    stats.replay_samples = replay_count_;
+    if (replay_count_ == 0) return;
+    auto params = detail::policy_tensors(tensors(m));
+    auto grads = detail::policy_tensors(tensors(grad_));
+    double loss_sum = 0;
+    for (Index s = 0; s < c.imitation_replay_steps; ++s) {
+      for (Index j = 0; j < mb_; ++j) {
+        const Index i = static_cast<Index>(rng.uniform_int(static_cast<std::uint64_t>(replay_count_)));
+        obs_.col(j) = replay_obs_.col(i);
+        expert_.col(j) = replay_labels_.col(i);
+      }
+      set_zero(grad_);
+      const double loss = imitation_loss_gradient(m, ws_, obs_, expert_, c.imitation_coef, grad_, d_imitation_);
+      const double norm = clip_grad_norm(grads, c.max_grad_norm);
+      if (std::isfinite(loss) && std::isfinite(norm)) {
+        replay_adam_.options.lr = lr_;
+        replay_adam_.step(params, grads);
+        loss_sum += loss / c.imitation_coef;
+        ++stats.replay_steps;
+      } else if (stats.status.ok()) {
+        stats.status = make_error(ErrorCode::NonFinite, "ppo/replay", "finite loss and gradient", "non-finite",
+                                  "replay step " + std::to_string(s) + " skipped");
+      }
+    }
+    if (stats.replay_steps > 0) stats.replay_loss = loss_sum / static_cast<double>(stats.replay_steps);
+  }
+
+  Matrix<S> replay_ordered(const Matrix<S>& ring) const {
+    const Index cap = ring.cols();
+    Matrix<S> out(ring.rows(), replay_count_);
+    const Index first = replay_count_ < cap ? 0 : replay_next_;
+    for (Index j = 0; j < replay_count_; ++j) out.col(j) = ring.col((first + j) % cap);
+    return out;
+  }
+
   void estimator_step(Adam<S>& opt, const TensorList<S>& p, const TensorList<S>& g, double loss,
                       PpoUpdateStats& stats) {
     const double norm = clip_grad_norm(g, config_.estimator_max_grad_norm);
@@ -426,6 +517,10 @@ class CmoePpo {
   Adam<S> te_adam_;
   ActorCriticWorkspace<S> ws_;
   Matrix<S> obs_, critic_, next_critic_, actions_, old_mu_, old_sigma_, d_mu_, expert_, d_imitation_;
+  Matrix<S> replay_obs_, replay_labels_;  ///< the replay ring (imitation_replay columns)
+  Index replay_next_ = 0, replay_count_ = 0;
+  Adam<S> replay_adam_;
+  Rng replay_rng_{0x5eed5eedULL};  ///< the replay's indices when the caller gives the noise
   Matrix<S> old_logp_, old_value_, returns_, adv_, d_logp_, d_value_;  // (1 x m)
   Vector<S> logp_, entropy_, kl_, d_entropy_;                          // (m)
   Vector<S> d_sigma_, d_sigma_entropy_;

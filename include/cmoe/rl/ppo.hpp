@@ -55,6 +55,15 @@ struct PpoConfig {
   /// Imitation (not in the authors' update): the weight of mse(mu, expert action) over the
   /// minibatch, which needs the storage's expert actions. 0: off.
   double imitation_coef = 0.0;
+  /// DAgger's aggregation (not in the authors' update; imitation_coef > 0): every update
+  /// appends its samples' actor observations and labels to a ring buffer of this many samples
+  /// (0: none), and after its PPO steps takes `imitation_replay_steps` Adam steps of
+  /// imitation_coef mse(mu, label) alone on minibatches drawn uniformly from the buffer (the
+  /// PPO minibatch's size, z_H at its mean, the main step's clipping, an Adam of its own at the
+  /// current learning rate). The buffer and that Adam are not part of a checkpoint: a resumed
+  /// run starts them afresh.
+  Index imitation_replay = 0;
+  Index imitation_replay_steps = 0;
   /// Whether the update trains the action std (false: it keeps its value, e.g. a small std
   /// while imitating an expert that exploration noise would topple).
   bool learn_std = true;
@@ -104,6 +113,13 @@ inline Status validate(const PpoConfig& c) {
   if (!finite_nonneg(c.value_coef)) return bad("value_coef", ">= 0", c.value_coef);
   if (!finite_nonneg(c.entropy_coef)) return bad("entropy_coef", ">= 0", c.entropy_coef);
   if (!finite_nonneg(c.imitation_coef)) return bad("imitation_coef", ">= 0", c.imitation_coef);
+  if (c.imitation_replay < 0 || c.imitation_replay > (Index(1) << 26))
+    return bad("imitation_replay", "in [0, 2^26] samples", double(c.imitation_replay));
+  if (c.imitation_replay_steps < 0 || c.imitation_replay_steps > 100000)
+    return bad("imitation_replay_steps", "in [0, 100000]", double(c.imitation_replay_steps));
+  if (c.imitation_replay_steps > 0 && c.imitation_replay == 0)
+    return bad("imitation_replay_steps", "0 without a replay buffer (imitation_replay > 0)",
+               double(c.imitation_replay_steps));
   if (!(c.max_grad_norm > 0.0)) return bad("max_grad_norm", "> 0", c.max_grad_norm);
   if (!(c.estimator_max_grad_norm > 0.0))
     return bad("estimator_max_grad_norm", "> 0", c.estimator_max_grad_norm);
