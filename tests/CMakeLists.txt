@@ -228,6 +228,23 @@ if(TARGET cmoe_reward_probe)
     add_test(NAME tool_fit_labels_not_a_dump
              COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/fit_labels.py ${CMAKE_CURRENT_LIST_FILE})
     set_tests_properties(tool_fit_labels_not_a_dump PROPERTIES WILL_FAIL TRUE)
+    # the shipped model's policy fitted to the dumped labels (exit 0 only if the training mse
+    # fell), then driven by the probe
+    add_test(NAME tool_fit_policy
+             COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/fit_policy.py ${_probe_policy}
+                     ${CMOE_TEST_TMP_DIR}/labels.bin,${CMOE_TEST_TMP_DIR}/labels_policy_mix1.bin ${CMOE_TEST_TMP_DIR}/fitted.cmoe --epochs 2)
+    set_tests_properties(tool_fit_policy PROPERTIES FIXTURES_REQUIRED "labels_dump;labels_policy_dump" FIXTURES_SETUP fitted_policy
+                         SKIP_RETURN_CODE 77 PASS_REGULAR_EXPRESSION "start: training mse [0-9.]+.*epoch 2: training mse [0-9.]+.*wrote ")
+    add_test(NAME tool_fit_policy_drives
+             COMMAND cmoe_reward_probe --episodes 1 --steps 10 --disturbances off --policy ${CMOE_TEST_TMP_DIR}/fitted.cmoe)
+    set_tests_properties(tool_fit_policy_drives PROPERTIES FIXTURES_REQUIRED fitted_policy
+                         PASS_REGULAR_EXPRESSION "fitted.cmoe, mixed with the labels by 0.00")
+    add_test(NAME tool_fit_policy_not_a_dump
+             COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/fit_policy.py ${_probe_policy} ${CMAKE_CURRENT_LIST_FILE} ${CMOE_TEST_TMP_DIR}/never.cmoe)
+    add_test(NAME tool_fit_policy_not_a_model
+             COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/fit_policy.py ${CMAKE_CURRENT_LIST_FILE} ${CMOE_TEST_TMP_DIR}/labels.bin ${CMOE_TEST_TMP_DIR}/never.cmoe)
+    set_tests_properties(tool_fit_policy_not_a_model PROPERTIES FIXTURES_REQUIRED labels_dump)
+    set_tests_properties(tool_fit_policy_not_a_dump tool_fit_policy_not_a_model PROPERTIES WILL_FAIL TRUE)
   endif()
   add_test(NAME tool_cmoe_reward_probe_bad_smoothing COMMAND cmoe_reward_probe --expert-smoothing 1)
   add_test(NAME tool_cmoe_reward_probe_bad_gait COMMAND cmoe_reward_probe --expert-gait tracking_bandwith=25)

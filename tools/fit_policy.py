@@ -1,0 +1,121 @@
+#!/usr/bin/python3
+# SPDX-License-Identifier: BSD-3-Clause
+"""Fits a cmoe model's policy to imitation labels offline (behaviour cloning, or one round of
+DAgger with its data set aggregated), with the PyTorch twin of the networks.
+
+Reads the model file (kind cmoe_actor_critic: a model.cmoe or a checkpoint's network) and one or
+more label dumps of `cmoe_reward_probe --dump-labels` (the expert's own states, or with
+`--policy MODEL` the states a policy visits, labelled), fits the action mean (the experts'
+actors and the gate, or Base's actor; the estimators stay as they are, their latents at the
+mean, as the policy runs) to the labels by mse with Adam and a cosine learning rate, and writes
+the model with the fitted policy, for cmoe_benchmark, cmoe_reward_probe --policy or the next
+round. A tenth of the episodes (drawn by --seed) is held out.
+
+  /usr/bin/python3 tools/fit_policy.py MODEL DUMP[,DUMP...] OUT [--epochs N] [--batch B] [--lr X] [--seed S]
+
+DAgger, one round: cmoe_reward_probe --policy M_k --dump-labels D_k, then
+fit_policy.py M_k D_0,...,D_k M_{k+1} (docs/results.md). Prints the training and held-out mse
+at the start and after every epoch; exit status 0 when the fit lowered the training mse,
+1 when it did not or an input is refused, 77 without torch.
+"""
+import argparse
+import os
+import sys
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "python"))
+
+from fit_labels import load  # noqa: E402
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("model")
+    ap.add_argument("dumps", help="label dumps, separated by commas")
+    ap.add_argument("out")
+    ap.add_argument("--epochs", type=int, default=8)
+    ap.add_argument("--batch", type=int, default=1024)
+    ap.add_argument("--lr", type=float, default=1e-3)
+    ap.add_argument("--seed", type=int, default=0)
+    a = ap.parse_args()
+    if not (a.epochs >= 1 and a.batch >= 1 and np.isfinite(a.lr) and a.lr > 0):
+        sys.exit("--epochs, --batch: >= 1; --lr: > 0")
+    try:
+        import torch
+    except ImportError:
+        print("fit_policy.py: torch is not importable (python3-torch)")
+        sys.exit(77)
+    import cmoe_file
+    import cmoe_twin
+
+    try:
+        kind, config, meta, tensors = cmoe_file.read_model(a.model)
+    except (OSError, ValueError, KeyError) as e:
+        sys.exit(f"{a.model}: {e}")
+    if kind != "cmoe_actor_critic":
+        sys.exit(f"{a.model}: a model of kind {kind}, not cmoe_actor_critic")
+    model = cmoe_twin.ActorCritic(config)
+    sd = model.state_dict()
+    missing = [k for k in sd if k not in tensors]
+    if missing or any(tensors[k].shape != sd[k].shape for k in sd):
+        sys.exit(f"{a.model}: the tensors do not match the config's network (missing: {missing[:3]})")
+    model.load_state_dict({k: tensors[k] for k in sd})
+
+    xs, ys, es, first = [], [], [], 0
+    for path in a.dumps.split(","):
+        x, y, e = load(path)
+        if x.shape[1] != model.L["actor"][-1]["offset"] + model.L["actor"][-1]["size"] or y.shape[1] != model.config["observation"]["n_actions"]:
+            sys.exit(f"{path}: observations of {x.shape[1]} and labels of {y.shape[1]} do not fit {a.model}")
+        xs.append(x)
+        ys.append(y)
+        es.append(e - e.min() + first)
+        first = es[-1].max() + 1
+    x, y, e = np.concatenate(xs), np.concatenate(ys), np.concatenate(es)
+    torch.manual_seed(a.seed)
+    held_episode = np.random.default_rng(a.seed).random(first) < 0.1
+    train = ~held_episode[e]
+    if train.sum() == 0 or (~train).sum() == 0:
+        sys.exit("too few episodes to hold a tenth out")
+    X, Y, tr = torch.tensor(x), torch.tensor(y), torch.tensor(train)
+    Xt, Yt, Xv, Yv = X[tr], Y[tr], X[~tr], Y[~tr]
+
+    if model.variant == "base":
+        params = list(model.actor.parameters())
+    else:
+        params = list(model.gating_network.parameters()) + [p for ex in model.experts for p in ex.actor.parameters()]
+    opt = torch.optim.Adam(params, a.lr)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, a.epochs)
+
+    def errors():
+        with torch.no_grad():
+            sub = slice(0, min(len(Xt), 20000))
+            return (float(((model.act_mean(Xt[sub])[0] - Yt[sub]) ** 2).mean()),
+                    float(((model.act_mean(Xv)[0] - Yv) ** 2).mean()))
+
+    t0, v0 = errors()
+    print(f"{len(X)} samples of {first} episodes ({int(train.sum())} for fitting), label variance {float(Y.var(0).mean()):.4f}")
+    print(f"start: training mse {t0:.4f}, held out {v0:.4f}", flush=True)
+    t = t0
+    for ep in range(a.epochs):
+        perm = torch.randperm(len(Xt))
+        for i in range(0, len(Xt), a.batch):
+            b = perm[i:i + a.batch]
+            loss = ((model.act_mean(Xt[b])[0] - Yt[b]) ** 2).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+        sched.step()
+        t, v = errors()
+        print(f"epoch {ep + 1}: training mse {t:.4f}, held out {v:.4f}", flush=True)
+    meta = dict(meta or {})
+    meta["fitted_by"] = "tools/fit_policy.py"
+    meta["fitted_on"] = [os.path.basename(p) for p in a.dumps.split(",")]
+    cmoe_file.write_model(a.out, kind, config, model.state_dict(), meta)
+    print(f"wrote {a.out}")
+    return 0 if t < t0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
