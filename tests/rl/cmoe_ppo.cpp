@@ -6,6 +6,7 @@
 
 #include <doctest/doctest.h>
 
+#include <cmath>
 #include <limits>
 #include <map>
 #include <tuple>
@@ -353,14 +354,15 @@ TEST_CASE("imitation_loss_gradient equals central finite differences of coef mse
       auto p = params[t].flat();
       const Index n_el = p.size();
       for (Index k = 0; k < n_el; k += std::max<Index>(1, n_el / 7)) {
-        const double x = p(k), h = 1e-6;
+        const double x = p(k), h = 1e-5;
         p(k) = x + h;
         const double up = loss_at(m);
         p(k) = x - h;
         const double down = loss_at(m);
         p(k) = x;
         const double fd = (up - down) / (2 * h);
-        CHECK(grads[t].flat()(k) == doctest::Approx(fd).epsilon(1e-6).scale(1e-6));
+        // central differences: O(h^2) truncation, about 1e-16 loss / h of rounding
+        CHECK(std::abs(grads[t].flat()(k) - fd) <= 1e-9 + 1e-5 * std::abs(fd));
         ++checked;
       }
     }
@@ -401,7 +403,7 @@ TEST_CASE("the replay buffer keeps the newest samples, oldest first, and leaves 
   // a sample whose label or observation is not finite stays out of the buffer
   CmoePpo<double> ppo3(m, cfg, N);
   RolloutStorage<double> st3 = st;
-  st3.expert_actions(2, 4) = std::numeric_limits<double>::quiet_NaN();
+  st3.expert_actions(st3.expert_actions.rows() - 1, 4) = std::numeric_limits<double>::quiet_NaN();
   st3.actor_obs(0, 9) = std::numeric_limits<double>::infinity();
   ppo3.update(m, st3, rng);
   CHECK(ppo3.replay_size() == N - 2);
