@@ -194,8 +194,8 @@ int main(int argc, char** argv) {
           o = task.step_with_commands(sim, a, [&](const KinematicHarness& h, JointCommand& c) { gait.command(h, c); }, rng);
         } else if (mode >= 4) {
           expert.label(sim, robot, a, &task.state().action);
+          if ((mode == dump_mode && dump) || mode == 6) task.actor_observation(obs);
           if (mode == dump_mode && dump) {
-            task.actor_observation(obs);
             record << obs, a.cast<float>(), static_cast<float>(e);
             if (std::fwrite(record.data(), sizeof(float), static_cast<std::size_t>(record.size()), dump.get()) !=
                 static_cast<std::size_t>(record.size())) {
@@ -206,7 +206,6 @@ int main(int argc, char** argv) {
           if (mode == 5)
             for (Index i = 0; i < 12; ++i) a(i) += std_dev * rng.normal();
           if (mode == 6) {
-            task.actor_observation(obs);
             obs_batch.col(0) = obs;
             policy(obs_batch, mean);
             for (Index i = 0; i < 12; ++i) {

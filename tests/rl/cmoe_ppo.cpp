@@ -2,11 +2,13 @@
 #include "cmoe/rl/cmoe_ppo.hpp"
 
 #include "../support/approx.hpp"
+#include "../support/finite_diff.hpp"
 #include "../support/network_fixture.hpp"
 
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <map>
 #include <tuple>
@@ -331,12 +333,12 @@ TEST_CASE("imitation_loss_gradient equals central finite differences of coef mse
     const double coef = 0.7;
     const double loss = imitation_loss_gradient(m, ws, obs, labels, coef, g, d_mu);
     CHECK(loss > 0.0);
-    auto loss_at = [&](ActorCritic<double>& mm) {
-      auto w = make_workspace(mm, B, WorkspaceKind::Inference);
-      const Matrix<double> mu = act(mm, w, obs);
+    auto w = make_workspace(m, B, WorkspaceKind::Inference);
+    const std::function<double()> loss_at = [&] {
+      const Matrix<double> mu = act(m, w, obs);
       return coef * (mu - labels).squaredNorm() / static_cast<double>(mu.size());
     };
-    CHECK(loss == doctest::Approx(loss_at(m)).epsilon(1e-12));
+    CHECK(loss == doctest::Approx(loss_at()).epsilon(1e-12));
     auto params = tensors(m);
     auto grads = tensors(g);
     REQUIRE(params.size() == grads.size());
@@ -354,14 +356,8 @@ TEST_CASE("imitation_loss_gradient equals central finite differences of coef mse
       auto p = params[t].flat();
       const Index n_el = p.size();
       for (Index k = 0; k < n_el; k += std::max<Index>(1, n_el / 7)) {
-        const double x = p(k), h = 1e-5;
-        p(k) = x + h;
-        const double up = loss_at(m);
-        p(k) = x - h;
-        const double down = loss_at(m);
-        p(k) = x;
-        const double fd = (up - down) / (2 * h);
-        // central differences: O(h^2) truncation, about 1e-16 loss / h of rounding
+        // a step of 1e-5: O(h^2) truncation, about 1e-16 loss / h of rounding
+        const double fd = numeric_gradient(loss_at, &p(k), 1, 1e-5)(0);
         CHECK(std::abs(grads[t].flat()(k) - fd) <= 1e-9 + 1e-5 * std::abs(fd));
         ++checked;
       }

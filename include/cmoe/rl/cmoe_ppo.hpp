@@ -217,7 +217,7 @@ class CmoePpo {
     PpoUpdateStats stats = run(m, storage, [&rng, kind](LatentDraw, Index, Index, MatrixRef<S> eps) {
       draw_reparam_noise<S>(rng, kind, eps);
     });
-    if (stats.status.ok() || stats.n_steps > 0) replay(m, storage, rng, stats);
+    replay(m, storage, rng, stats);
     return stats;
   }
 
@@ -239,7 +239,7 @@ class CmoePpo {
       }
     perm_ = permutation;
     PpoUpdateStats stats = run(m, storage, noise);
-    if (stats.status.ok() || stats.n_steps > 0) replay(m, storage, replay_rng_, stats);
+    replay(m, storage, replay_rng_, stats);
     return stats;
   }
 
@@ -446,10 +446,11 @@ class CmoePpo {
   }
 
   // DAgger's aggregation: the update's samples into the ring buffer, then the replay steps
+  // (not after an update that refused its storage or model)
   void replay(ActorCritic<S>& m, const RolloutStorage<S>& st, Rng& rng, PpoUpdateStats& stats) {
     const PpoConfig& c = config_;
     const Index cap = replay_obs_.cols();
-    if (cap == 0 || !(c.imitation_coef > 0)) return;
+    if (cap == 0 || !(c.imitation_coef > 0) || (!stats.status.ok() && stats.n_steps == 0)) return;
     for (Index j = 0; j < st.size(); ++j) {
       // a sample with a non-finite observation or label stays out (it would poison every step)
       if (!st.actor_obs.col(j).allFinite() || !st.expert_actions.col(j).allFinite()) continue;
