@@ -68,6 +68,7 @@ add_executable(cmoe_tests
   sim/kinematic_harness.cpp
   sim/locomotion_task.cpp
   sim/mujoco_model.cpp
+  sim/reactive_gait.cpp
   sim/scripted_gait.cpp
   sim/vec_env.cpp
   terrain/elevation_map.cpp
@@ -164,6 +165,11 @@ if(TARGET cmoe_benchmark)
   add_test(NAME tool_cmoe_benchmark_gait_needs_scripted
            COMMAND cmoe_benchmark --controller zero --gait clearance=0.09)
   set_tests_properties(tool_cmoe_benchmark_gait_needs_scripted PROPERTIES WILL_FAIL TRUE)
+  # the reactive gait as a controller, with a gait parameter
+  add_test(NAME tool_cmoe_benchmark_reactive
+           COMMAND cmoe_benchmark --controller reactive --gait step_length=0.18 --robots 2 --seconds 1 --terrains flat)
+  set_tests_properties(tool_cmoe_benchmark_reactive PROPERTIES PASS_REGULAR_EXPRESSION
+                       "reactive flat-ground gait in the kinematic harness[^\n]*gait step_length=0.18[^\n]*\n[^\n]*\nflat ")
   add_test(NAME tool_cmoe_benchmark_bad_terrain
            COMMAND cmoe_benchmark --controller zero --terrains lava)
   set_tests_properties(tool_cmoe_benchmark_bad_terrain PROPERTIES WILL_FAIL TRUE)
@@ -192,6 +198,11 @@ if(TARGET cmoe_reward_probe)
   add_test(NAME tool_cmoe_reward_probe_continue
            COMMAND cmoe_reward_probe --episodes 1 --steps 5 --disturbances off --expert-replan continue)
   set_tests_properties(tool_cmoe_reward_probe_continue PROPERTIES PASS_REGULAR_EXPRESSION "times in 1 episodes, [^\n]*: continue;")
+  add_test(NAME tool_cmoe_reward_probe_reactive
+           COMMAND cmoe_reward_probe --episodes 1 --steps 5 --disturbances off --expert-kind reactive)
+  set_tests_properties(tool_cmoe_reward_probe_reactive PROPERTIES PASS_REGULAR_EXPRESSION "expert_noise .*\n\\(the reactive expert took up")
+  add_test(NAME tool_cmoe_reward_probe_bad_kind COMMAND cmoe_reward_probe --episodes 1 --steps 5 --expert-kind clocked)
+  set_tests_properties(tool_cmoe_reward_probe_bad_kind PROPERTIES WILL_FAIL TRUE)
   add_test(NAME tool_cmoe_reward_probe_smoothing
            COMMAND cmoe_reward_probe --episodes 1 --steps 5 --disturbances off --expert-smoothing 0.3 --expert-gait tracking_bandwidth=25)
   set_tests_properties(tool_cmoe_reward_probe_smoothing PROPERTIES PASS_REGULAR_EXPRESSION "label smoothing 0.30, tracking bandwidth 25.0 rad/s")
@@ -310,6 +321,7 @@ if(TARGET cmoe_train)
   add_test(NAME tool_cmoe_train_bad_mix COMMAND cmoe_train --imitation 1 --expert-share 1 --expert-mix states --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_expert_iterations COMMAND cmoe_train --imitation 1 --expert-iterations 0 --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_replan COMMAND cmoe_train --imitation 1 --expert-replan resume --out ${_train}/d)
+  add_test(NAME tool_cmoe_train_bad_expert_kind COMMAND cmoe_train --imitation 1 --expert-kind clocked --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_hold COMMAND cmoe_train --imitation 1 --imitation-iterations 5 --imitation-hold 5 --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_lift_wait COMMAND cmoe_train --imitation 1 --expert-lift-wait 0.5 --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_expert_observed COMMAND cmoe_train --imitation 1 --expert-observed expert --out ${_train}/d)
@@ -327,7 +339,7 @@ if(TARGET cmoe_train)
                        tool_cmoe_train_bad_expert_gait_name tool_cmoe_train_bad_expert_gait_value tool_cmoe_train_bad_expert_observed
                        tool_cmoe_train_bad_expert_smoothing tool_cmoe_train_replay_steps_without_buffer
                        tool_cmoe_train_replay_without_imitation tool_cmoe_train_bad_replay
-                       tool_cmoe_train_bad_replan tool_cmoe_train_bad_hold tool_cmoe_train_bad_lift_wait
+                       tool_cmoe_train_bad_replan tool_cmoe_train_bad_expert_kind tool_cmoe_train_bad_hold tool_cmoe_train_bad_lift_wait
                        tool_cmoe_train_bad_harness_name tool_cmoe_train_bad_harness_value PROPERTIES WILL_FAIL TRUE)
   # imitation of the scripted gait: the log's weight holds for --imitation-hold iterations, then
   # falls to 0 at --imitation-iterations (2, 2, then 1 half-way from 1 to 3; the expert mixed
@@ -340,6 +352,14 @@ if(TARGET cmoe_train)
                    --expert-share 0.5 --expert-mix actions --expert-iterations 4 --expert-replan continue
                    --expert-lift-wait 0.2 --expert-observed policy --expert-smoothing 0.3 --imitation-replay 64 --imitation-replay-steps 2 --harness joint_compliance=0.5 --harness slip_tolerance=0.02 --init-std 0.05 --entropy-coef 0 --commands forward --disturbances off
                    --out ${_train}/f)
+  # the reactive gait as the expert, named in the run's metadata
+  add_test(NAME tool_cmoe_train_reactive_expert
+           COMMAND cmoe_train --iterations 1 --envs 4 --steps 4 --imitation 1 --expert-share 1 --expert-kind reactive
+                   --disturbances off --out ${_train}/g)
+  set_tests_properties(tool_cmoe_train_reactive_expert PROPERTIES FIXTURES_SETUP train_g)
+  add_test(NAME tool_cmoe_train_reactive_expert_metadata COMMAND cmoe_inspect ${_train}/g/model.cmoe)
+  set_tests_properties(tool_cmoe_train_reactive_expert_metadata PROPERTIES FIXTURES_REQUIRED train_g
+                       PASS_REGULAR_EXPRESSION "\"expert_kind\": *\"reactive\"")
   add_test(NAME tool_cmoe_train_imitation_log COMMAND ${CMAKE_COMMAND} -E cat ${_train}/f/log.csv)
   set_tests_properties(tool_cmoe_train_imitation PROPERTIES FIXTURES_SETUP train_f)
   set_tests_properties(tool_cmoe_train_imitation_log PROPERTIES FIXTURES_REQUIRED train_f

@@ -1,13 +1,14 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // cmoe_benchmark: the paper's runway benchmark on the kinematic harness for a model file or a
 // built-in controller (zero: the default pose held; scripted: the scripted flat-ground gait at
-// the physics rate; aware: the scripted gait with its terrain-aware footholds and swing); MODEL
+// the physics rate; aware: the scripted gait with its terrain-aware footholds and swing;
+// reactive: the reactive gait, which reads its phase from the state instead of a clock); MODEL
 // is an actor-critic file or a policy file (its spec and test vector are checked);
 // prints the paper-style table and writes it as JSON. `--sim mujoco` runs it in MuJoCo instead
 // (when built with MuJoCo; any controller: the scripted gaits read MuJoCo's model through its adapter), `--sim both` in both and prints
 // how the two agree robot by robot (same runways, spawn points and random streams).
 //
-//   cmoe_benchmark (MODEL | --controller zero|scripted|aware) [--sim harness|mujoco|both]
+//   cmoe_benchmark (MODEL | --controller zero|scripted|aware|reactive) [--sim harness|mujoco|both]
 //                  [--robots N] [--difficulty D] [--terrains a,b,..]
 //                  [--seconds S] [--speed V] [--variants K] [--threads T] [--seed S]
 //                  [--tilt-limit RAD] [--no-noise] [--randomization] [--harness NAME=VALUE]...
@@ -36,7 +37,7 @@ namespace {
 
 int usage() {
   std::fprintf(stderr,
-               "usage: cmoe_benchmark (MODEL | --controller zero|scripted|aware) [--sim harness|mujoco|both]\n"
+               "usage: cmoe_benchmark (MODEL | --controller zero|scripted|aware|reactive) [--sim harness|mujoco|both]\n"
                "         [--robots N] [--difficulty D]\n"
                "         [--terrains flat,slope,stairs_up,stairs_down,discrete,gap,hurdle,mix1,mix2]\n"
                "         [--seconds S] [--speed V] [--variants K] [--threads T] [--seed S]\n"
@@ -105,14 +106,17 @@ int main(int argc, char** argv) {
     who = "scripted flat-ground gait";
   } else if (controller == "aware") {
     who = "scripted terrain-aware gait";
+  } else if (controller == "reactive") {
+    who = "reactive flat-ground gait";
   } else {
-    std::fprintf(stderr, "--controller: unknown controller '%s' (zero, scripted, aware)\n", controller.c_str());
+    std::fprintf(stderr, "--controller: unknown controller '%s' (zero, scripted, aware, reactive)\n", controller.c_str());
     return 2;
   }
-  const bool scripted = controller == "scripted" || controller == "aware";
+  const bool scripted = controller == "scripted" || controller == "aware" || controller == "reactive";
+  const cmoe::GaitKind kind = controller == "reactive" ? cmoe::GaitKind::Reactive : cmoe::GaitKind::Scripted;
   cmoe::ScriptedGaitConfig gait = controller == "aware" ? cmoe::terrain_aware_gait() : cmoe::ScriptedGaitConfig{};
   if (!gait_kvs.empty() && !scripted) {
-    std::fprintf(stderr, "--gait: only for --controller scripted or aware\n");
+    std::fprintf(stderr, "--gait: only for --controller scripted, aware or reactive\n");
     return 2;
   }
   std::string gait_overrides;  // (for the header)
@@ -148,7 +152,7 @@ int main(int argc, char** argv) {
   cmoe::Result<cmoe::BenchmarkReport> report = cmoe::make_error(cmoe::ErrorCode::InvalidArgument, "sim", "a run", "none");
   if (sim != "mujoco") {
     const auto t0 = std::chrono::steady_clock::now();
-    report = scripted ? cmoe::run_benchmark_scripted(c, gait, hc) : cmoe::run_benchmark(c, make, hc);
+    report = scripted ? cmoe::run_benchmark_scripted(c, gait, hc, kind) : cmoe::run_benchmark(c, make, hc);
     if (!report) {
       std::fprintf(stderr, "%s\n", report.error().message().c_str());
       return 1;
@@ -159,7 +163,7 @@ int main(int argc, char** argv) {
 #if defined(CMOE_TOOLS_HAVE_MUJOCO)
   if (sim != "harness") {
     const auto t0 = std::chrono::steady_clock::now();
-    cmoe::Result<cmoe::BenchmarkReport> mj = scripted ? cmoe::run_benchmark_mujoco_scripted(c, gait) : cmoe::run_benchmark_mujoco(c, make);
+    cmoe::Result<cmoe::BenchmarkReport> mj = scripted ? cmoe::run_benchmark_mujoco_scripted(c, gait, {}, kind) : cmoe::run_benchmark_mujoco(c, make);
     if (!mj) {
       std::fprintf(stderr, "%s\n", mj.error().message().c_str());
       return 1;

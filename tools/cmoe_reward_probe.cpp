@@ -23,12 +23,15 @@
 //                     [--difficulty D] [--disturbances on|off] [--expert-replan restart|continue]
 //                     [--expert-lift-wait F] [--expert-gait NAME=VALUE]... [--expert-smoothing S]
 //                     [--dump-labels FILE] [--policy MODEL] [--policy-mix F]
+//                     [--expert-kind scripted|reactive]
 //
 // --disturbances off leaves out the random forces on the base and the pushes, and
 // --expert-replan sets how the expert takes up a plan the robot has left and --expert-lift-wait
 // whether its swing waits for the robot's foot, --expert-gait sets a parameter of its gait and
 // --expert-smoothing moves its labels towards the previous executed action (cmoe_train's flags
-// of the same names; the `aware` and `aware_pd` rows run the gait with the same parameters).
+// of the same names; the `aware` and `aware_pd` rows run the gait with the same parameters);
+// --expert-kind reactive makes the reactive gait (sim/reactive_gait.hpp) the expert and the
+// gait of those rows.
 // --dump-labels FILE writes the `expert` row's policy observations and labels, for
 // tools/fit_labels.py: the 8 bytes "CMOELBL1", int32 observation size and action count, then
 // per policy step float32 [actor observation, label, episode index]; with --policy, the
@@ -38,6 +41,7 @@
 #include "cmoe/sim/gait_expert.hpp"
 #include "cmoe/sim/kinematic_harness.hpp"
 #include "cmoe/sim/locomotion_task.hpp"
+#include "cmoe/sim/reactive_gait.hpp"
 #include "cmoe/sim/scripted_gait.hpp"
 #include "cmoe/terrain/generators.hpp"
 #include "tool_args.hpp"
@@ -63,7 +67,7 @@ int usage() {
                "usage: cmoe_reward_probe [--episodes N] [--steps T] [--std S] [--seed S] [--terrain NAME] [--difficulty D]\n"
                "         [--disturbances on|off] [--expert-replan restart|continue] [--expert-lift-wait F]\n"
                "         [--expert-gait NAME=VALUE]... [--expert-smoothing S] [--dump-labels FILE]\n"
-               "         [--policy MODEL] [--policy-mix F]\n");
+               "         [--policy MODEL] [--policy-mix F] [--expert-kind scripted|reactive]\n");
   return 2;
 }
 
@@ -74,8 +78,9 @@ int main(int argc, char** argv) {
   double episodes = 64, max_steps = 500, std_dev = 0.5, seed = 3, difficulty = 0.0, smoothing = 0, lift_wait = 0,
          policy_mix = 0;
   ScriptedGaitConfig gait_config = terrain_aware_gait();
-  std::string terrain_name = "flat", disturbances = "on", expert_replan = "restart", dump_path, policy_path;
+  std::string terrain_name = "flat", disturbances = "on", expert_replan = "restart", dump_path, policy_path, expert_kind = "scripted";
   ExpertReplan replan = ExpertReplan::Restart;
+  GaitKind kind = GaitKind::Scripted;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto number = [&](double& v) {
@@ -86,6 +91,7 @@ int main(int argc, char** argv) {
     if (a == "--terrain" && i + 1 < argc) terrain_name = argv[++i];
     else if (a == "--disturbances" && i + 1 < argc) disturbances = argv[++i];
     else if (a == "--expert-replan" && i + 1 < argc) expert_replan = argv[++i];
+    else if (a == "--expert-kind" && i + 1 < argc) expert_kind = argv[++i];
     else if (a == "--expert-lift-wait" && number(lift_wait)) gait_config.lift_wait = lift_wait;
     else if (a == "--expert-smoothing" && number(smoothing)) {}
     else if (a == "--dump-labels" && i + 1 < argc) dump_path = argv[++i];
@@ -115,14 +121,17 @@ int main(int argc, char** argv) {
   }
   if (!(episodes >= 1 && episodes <= 1e6 && max_steps >= 1 && max_steps <= 1e6 && std_dev >= 0 && std_dev <= 10 &&
         difficulty >= 0 && difficulty <= 1 && seed >= 0 && policy_mix >= 0 && policy_mix <= 1) ||
-      (disturbances != "on" && disturbances != "off") || !expert_replan_from_string(expert_replan, replan)) {
+      (disturbances != "on" && disturbances != "off") || !expert_replan_from_string(expert_replan, replan) ||
+      !gait_kind_from_string(expert_kind, kind)) {
     std::fprintf(stderr, "--episodes, --steps: >= 1; --std in [0, 10]; --difficulty in [0, 1]; --seed >= 0;"
-                         " --policy-mix in [0, 1]; --disturbances: on or off; --expert-replan: restart or continue\n");
+                         " --policy-mix in [0, 1]; --disturbances: on or off; --expert-replan: restart or continue;"
+                         " --expert-kind: scripted or reactive\n");
     return 2;
   }
   GaitExpertConfig xc;
   xc.replan = replan;
   xc.gait = gait_config;
+  xc.gait_kind = kind;
   xc.label_smoothing = smoothing;
   if (Status s = validate(xc); !s) {
     std::fprintf(stderr, "--expert-lift-wait, --expert-gait, --expert-smoothing: %s\n", s.message().c_str());
@@ -179,7 +188,7 @@ int main(int argc, char** argv) {
       sp.terrain = terrain;
       sp.difficulty = difficulty;
       task.reset(sim, sp, rng);
-      ScriptedGait gait(xc.gait);
+      WalkingGait gait(xc.gait, xc.gait_kind);
       gait.reset(sim);
       expert.reset(sim);
       for (int t = 0; t < static_cast<int>(max_steps); ++t) {
@@ -219,7 +228,7 @@ int main(int argc, char** argv) {
           // the action whose targets give, with the nominal gains and no feed-forward torque,
           // the torque the gait asks for at the start of the policy step (a copy of the gait
           // answers, so that its clock is not advanced twice)
-          ScriptedGait look = gait;
+          WalkingGait look = gait;
           JointCommand g = JointCommand::zeros(12);
           look.command(sim, g);
           sim.joint_positions(q);
@@ -252,10 +261,10 @@ int main(int argc, char** argv) {
     std::printf("%-12s %9.1f %12.5f %12.4f %7.3f m/s\n", names[mode], p.steps / p.episodes, p.reward / p.steps, p.worst,
                 p.vx / p.steps);
   }
-  std::printf("(the expert took up its plan again %ld and %ld times in %g episodes, without and with the noise: %s;"
+  std::printf("(the %s expert took up its plan again %ld and %ld times in %g episodes, without and with the noise: %s;"
               " label smoothing %.2f, tracking bandwidth %.1f rad/s)\n",
-              static_cast<long>(replans[4]), static_cast<long>(replans[5]), episodes, expert_replan.c_str(), xc.label_smoothing,
-              xc.gait.tracking_bandwidth);
+              to_string(xc.gait_kind), static_cast<long>(replans[4]), static_cast<long>(replans[5]), episodes,
+              expert_replan.c_str(), xc.label_smoothing, xc.gait.tracking_bandwidth);
   if (n_modes == 7)
     std::printf("(policy %s, mixed with the labels by %.2f: mse(mean, label) %.4f per step; the expert took up its plan"
                 " again %ld times)\n",

@@ -13,6 +13,7 @@
 //              [--imitation COEF] [--imitation-iterations K] [--imitation-hold H] [--expert-share F]
 //              [--commands mixed|forward] [--expert-mix environments|actions] [--expert-iterations K]
 //              [--expert-replan continue|restart] [--expert-lift-wait F] [--disturbances on|off]
+//              [--expert-kind scripted|reactive]
 //              [--harness NAME=VALUE]... [--expert-gait NAME=VALUE]... [--expert-observed executed|policy]
 //              [--expert-smoothing S] [--imitation-replay N] [--imitation-replay-steps K]
 //
@@ -35,7 +36,9 @@
 // (continue; sim/gait_expert.hpp). --expert-lift-wait F (0 by default: off) holds the gait's
 // swing clock at the share F of a swing whose foot the robot has not lifted, until it does
 // (ScriptedGaitConfig::lift_wait): the labels keep asking for the same foot instead of moving
-// on to the other one while the robot stands. Not in the
+// on to the other one while the robot stands. --expert-kind reactive labels with the reactive
+// gait instead (sim/reactive_gait.hpp: no clock, no plan; its labels depend on the state
+// alone, and --expert-replan and --expert-lift-wait have nothing to act on). Not in the
 // paper: the harness's own shortcut to walking on 2 cores (docs/results.md). --commands
 // forward draws only the hard commands (straight ahead, 0.3-1 m/s), which the gait's walk
 // ahead matches. --disturbances off trains without the random forces on the base and the
@@ -109,6 +112,7 @@ int usage() {
                "         [--imitation COEF] [--imitation-iterations K] [--imitation-hold H] [--expert-share F]\n"
                "         [--commands mixed|forward] [--expert-mix environments|actions] [--expert-iterations K]\n"
                "         [--expert-replan continue|restart] [--expert-lift-wait F] [--disturbances on|off]\n"
+               "         [--expert-kind scripted|reactive]\n"
                "         [--harness NAME=VALUE]... [--expert-gait NAME=VALUE]... [--expert-observed executed|policy]\n"
                "         [--expert-smoothing S] [--imitation-replay N] [--imitation-replay-steps K]\n");
   return 2;
@@ -164,8 +168,9 @@ std::string duration(double s) {
 int main(int argc, char** argv) {
   std::string variant_name = "cmoe", size = "small", out = "train", resume;
   std::string schedule = "adaptive", latent, positive, commands = "mixed", disturbances = "on", expert_mix = "environments";
-  std::string expert_replan = "restart", expert_observed = "executed";
+  std::string expert_replan = "restart", expert_observed = "executed", expert_kind = "scripted";
   cmoe::ExpertReplan replan = cmoe::ExpertReplan::Restart;
+  cmoe::GaitKind gait_kind = cmoe::GaitKind::Scripted;
   double envs = 256, iterations = 500, steps = 24, threads = 2, seed = 1, every = 25;
   const double unset = std::numeric_limits<double>::quiet_NaN();
   double init_std = unset, epochs = unset, lr = unset, imitation = 0, imitation_iterations = unset, expert_share = 0, entropy_coef = unset;
@@ -228,6 +233,7 @@ int main(int argc, char** argv) {
     else if (a == "--expert-mix" && i + 1 < argc) expert_mix = argv[++i];
     else if (a == "--expert-iterations" && number(expert_iterations)) {}
     else if (a == "--expert-replan" && i + 1 < argc) expert_replan = argv[++i];
+    else if (a == "--expert-kind" && i + 1 < argc) expert_kind = argv[++i];
     else if (a == "--expert-observed" && i + 1 < argc) expert_observed = argv[++i];
     else if (a == "--expert-smoothing" && number(label_smoothing)) {}
     else if (a == "--imitation-replay" && number(replay)) {}
@@ -295,10 +301,10 @@ int main(int argc, char** argv) {
       !(imitation_hold >= 0 && imitation_hold < imitation_iterations) ||
       !(expert_share >= 0 && expert_share <= 1) || (expert_share > 0 && !(imitation > 0)) ||
       (expert_mix != "environments" && expert_mix != "actions") || !cmoe::expert_replan_from_string(expert_replan, replan) ||
-      (commands != "mixed" && commands != "forward") || (expert_observed != "executed" && expert_observed != "policy") ||
+      !cmoe::gait_kind_from_string(expert_kind, gait_kind) || (commands != "mixed" && commands != "forward") || (expert_observed != "executed" && expert_observed != "policy") ||
       (disturbances != "on" && disturbances != "off")) {
     std::fprintf(stderr, "--imitation: in [0, 1e6]; --imitation-iterations, --expert-iterations: at least 1; --imitation-hold: in [0, --imitation-iterations); --expert-share: in [0, 1],"
-                         " with --imitation; --expert-mix: environments or actions; --expert-replan: continue or restart; --expert-observed: executed or policy; --commands: mixed or forward; --disturbances: on or off\n");
+                         " with --imitation; --expert-mix: environments or actions; --expert-replan: continue or restart; --expert-kind: scripted or reactive; --expert-observed: executed or policy; --commands: mixed or forward; --disturbances: on or off\n");
     return 2;
   }
   const bool only_positive = positive == "on";
@@ -333,6 +339,7 @@ int main(int argc, char** argv) {
   if (disturbances == "off") ec.task.randomization.disable_disturbances();
   ec.expert = imitation > 0;
   ec.expert_config.replan = replan;
+  ec.expert_config.gait_kind = gait_kind;
   ec.expert_config.gait = expert_gait;
   ec.expert_config.label_smoothing = label_smoothing;
   if (cmoe::Status s = cmoe::validate(ec.expert_config); !s) {  // (with or without --imitation)
@@ -395,7 +402,7 @@ int main(int argc, char** argv) {
                {"imitation", imitation}, {"imitation_iterations", imitation_iterations},
                {"imitation_hold", imitation_hold}, {"expert_share", expert_share},
                {"expert_mix", expert_mix}, {"expert_iterations", expert_iterations},
-               {"expert_replan", expert_replan}, {"expert_lift_wait", expert_gait.lift_wait}, {"expert_gait", gait_overrides},
+               {"expert_replan", expert_replan}, {"expert_kind", expert_kind}, {"expert_lift_wait", expert_gait.lift_wait}, {"expert_gait", gait_overrides},
                {"expert_observed", cmoe::to_string(observed)}, {"expert_label_smoothing", label_smoothing},
                {"imitation_replay", pc.imitation_replay}, {"imitation_replay_steps", pc.imitation_replay_steps},
                {"harness", harness_overrides},

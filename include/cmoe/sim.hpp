@@ -12,6 +12,7 @@
 #include "cmoe/sim/benchmark.hpp"
 #include "cmoe/sim/benchmark_report.hpp"
 #include "cmoe/sim/gait_expert.hpp"
+#include "cmoe/sim/reactive_gait.hpp"
 #include "cmoe/sim/kinematic_harness.hpp"
 #include "cmoe/sim/leg_kinematics.hpp"
 #include "cmoe/sim/locomotion_task.hpp"

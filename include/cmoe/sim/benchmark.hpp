@@ -40,6 +40,7 @@
 #include "cmoe/sim/benchmark_report.hpp"
 #include "cmoe/sim/kinematic_harness.hpp"
 #include "cmoe/sim/locomotion_task.hpp"
+#include "cmoe/sim/reactive_gait.hpp"
 #include "cmoe/sim/scripted_gait.hpp"
 #include "cmoe/terrain/generators.hpp"
 
@@ -93,6 +94,7 @@ struct TerrainRunOptions {
   const BenchmarkObserver* observe = nullptr;
   std::function<Heightfield(Rng&)> runway;
   std::string name;
+  GaitKind gait_kind = GaitKind::Scripted;  ///< with `gait`: which gait runs it
 };
 
 // one robot's feet, read before every physics step: its footfalls, and how far forward its
@@ -156,7 +158,7 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
     const Index B = hi - lo;
     if (B <= 0) return;
     BatchController ctl = gait ? BatchController() : controller_for(thread);
-    std::vector<ScriptedGait> gaits;
+    std::vector<WalkingGait> gaits;
     std::vector<A> sims;
     std::vector<LocomotionTask<A>> tasks;
     std::vector<Rng> rngs;
@@ -179,7 +181,7 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
       feet[static_cast<std::size_t>(r)].start(sims.back());
       if constexpr (is_gait_model_v<A>) {
         if (gait) {
-          gaits.emplace_back(*gait);
+          gaits.emplace_back(*gait, opt.gait_kind);
           gaits.back().reset(sims.back());
         }
       }
@@ -207,7 +209,7 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
         if constexpr (is_gait_model_v<A>) {
           if (gait) {
             a.setZero();
-            ScriptedGait& sg = gaits[k];
+            WalkingGait& sg = gaits[k];
             out = tasks[k].step_with_commands(
                 sims[k], a,
                 [&sg, &ft](const A& h, JointCommand& cmd) {
@@ -299,9 +301,10 @@ inline AdapterMaker<KinematicHarness> harness_maker(const HarnessConfig& hc) {
 }
 }  // namespace detail
 
-/// Runs the benchmark with the scripted gait (one per robot, reset with it) as the controller.
+/// Runs the benchmark with the scripted gait (one per robot, reset with it) as the controller;
+/// with GaitKind::Reactive, the reactive gait with the same configuration (sim/reactive_gait.hpp).
 inline Result<BenchmarkReport> run_benchmark_scripted(const BenchmarkConfig& c, const ScriptedGaitConfig& gait,
-                                                      const HarnessConfig& hc = {}) {
+                                                      const HarnessConfig& hc = {}, GaitKind kind = GaitKind::Scripted) {
   if (Status s = validate(c); !s) return s.error();
   if (Status s = validate(hc); !s) return s.error();
   if (Status s = validate(gait); !s) return s.error();
@@ -310,7 +313,7 @@ inline Result<BenchmarkReport> run_benchmark_scripted(const BenchmarkConfig& c, 
   for (std::size_t i = 0; i < c.terrains.size(); ++i)
     rep.terrains.push_back(
         detail::run_terrain<KinematicHarness>(c, hc.robot, detail::harness_maker(hc), c.terrains[i], static_cast<Index>(i), {},
-                                              detail::TerrainRunOptions{&gait, nullptr, {}, {}}));
+                                              detail::TerrainRunOptions{&gait, nullptr, {}, {}, kind}));
   return rep;
 }
 
@@ -379,7 +382,8 @@ Result<BenchmarkReport> run_benchmark_on(const BenchmarkConfig& c, const std::fu
 /// (`is_gait_model_v<A>`): one gait per robot, reset with it, commanding every physics step.
 template <class A>
 Result<BenchmarkReport> run_benchmark_scripted_on(const BenchmarkConfig& c, const ScriptedGaitConfig& gait,
-                                                  const AdapterMaker<A>& make_adapter, const RobotDescription& robot) {
+                                                  const AdapterMaker<A>& make_adapter, const RobotDescription& robot,
+                                                  GaitKind kind = GaitKind::Scripted) {
   static_assert(check_simulator_adapter<A>(), "run_benchmark_scripted_on needs a simulator adapter");
   static_assert(is_gait_model_v<A>, "run_benchmark_scripted_on needs an adapter the scripted gait can read (is_gait_model_v)");
   if (Status s = validate(c); !s) return s.error();
@@ -390,7 +394,7 @@ Result<BenchmarkReport> run_benchmark_scripted_on(const BenchmarkConfig& c, cons
   rep.config = c;
   for (std::size_t i = 0; i < c.terrains.size(); ++i)
     rep.terrains.push_back(detail::run_terrain<A>(c, robot, make_adapter, c.terrains[i], static_cast<Index>(i), {},
-                                                  detail::TerrainRunOptions{&gait, nullptr, {}, {}}));
+                                                  detail::TerrainRunOptions{&gait, nullptr, {}, {}, kind}));
   return rep;
 }
 

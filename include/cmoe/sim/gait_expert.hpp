@@ -51,6 +51,7 @@
 #include "cmoe/core/types.hpp"
 #include "cmoe/robot/description.hpp"
 #include "cmoe/sim/adapter.hpp"
+#include "cmoe/sim/reactive_gait.hpp"
 #include "cmoe/sim/scripted_gait.hpp"
 
 #include <algorithm>    // clamp
@@ -81,6 +82,11 @@ struct GaitExpertConfig {
   ExpertReplan replan = ExpertReplan::Restart;
   double max_heading_error = 0.35;  ///< Continue: turned further than this (rad), it restarts
   double label_smoothing = 0.0;     ///< s in [0, 0.95]: the label's share of the previous action (see the file comment)
+  /// The teacher: the scripted gait (its clock and plan), or the reactive gait with the same
+  /// configuration (sim/reactive_gait.hpp: the command made from the state each step, so the
+  /// labels depend on the state alone; `replan`, `replan_distance` and `gait.lift_wait` then
+  /// have nothing to act on).
+  GaitKind gait_kind = GaitKind::Scripted;
 };
 
 inline Status validate(const GaitExpertConfig& c) {
@@ -101,7 +107,7 @@ class GaitExpert {
 
  public:
   /// The configuration is taken as given (validate() it first).
-  explicit GaitExpert(GaitExpertConfig c = {}) : c_(c), gait_(c.gait) {}
+  explicit GaitExpert(GaitExpertConfig c = {}) : c_(c), gait_(c.gait, c.gait_kind), look_gait_(c.gait, c.gait_kind) {}
   const GaitExpertConfig& config() const noexcept { return c_; }
 
   /// After the simulator's episode start.
@@ -112,6 +118,18 @@ class GaitExpert {
   void observe(const Sim& sim) {
     if (scratch_.size() != 12) scratch_ = JointCommand::zeros(12);
     const BasePose bp = sim.base_pose();
+    if (gait_.kind() == GaitKind::Reactive) {
+      // no plan to leave: only a robot that has turned away from the gait's heading makes it
+      // take the heading again
+      const double turned = std::remainder(yaw_wxyz(bp.quat_wxyz) - gait_.heading(), 2 * 3.14159265358979323846);
+      if (!(std::abs(turned) <= c_.max_heading_error)) {
+        gait_.reset(sim);
+        ++restarts_;
+        ++replans_;
+      }
+      gait_.command(sim, scratch_);
+      return;
+    }
     const Eigen::Vector3d off = gait_.planned_pelvis() - bp.position;
     if (!(off.norm() <= c_.replan_distance)) {
       const double turned = std::remainder(yaw_wxyz(bp.quat_wxyz) - gait_.heading(), 2 * 3.14159265358979323846);
@@ -173,11 +191,14 @@ class GaitExpert {
     }
   }
 
-  const ScriptedGait& gait() const noexcept { return gait_; }
+  /// The scripted gait as it follows the simulator (GaitKind::Scripted).
+  const ScriptedGait& gait() const noexcept { return gait_.scripted(); }
+  /// The teacher of either kind.
+  const WalkingGait& teacher() const noexcept { return gait_; }
 
  private:
   GaitExpertConfig c_;
-  ScriptedGait gait_, look_gait_;
+  WalkingGait gait_, look_gait_;
   Index replans_ = 0, restarts_ = 0;
   Sim look_sim_;
   JointCommand scratch_;

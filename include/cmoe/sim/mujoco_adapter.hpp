@@ -623,9 +623,10 @@ inline Result<BenchmarkReport> run_benchmark_mujoco(const BenchmarkConfig& c,
 
 /// The same with the scripted gait as the controller (the harness's run_benchmark_scripted).
 inline Result<BenchmarkReport> run_benchmark_mujoco_scripted(const BenchmarkConfig& c, const ScriptedGaitConfig& gait,
-                                                             const MujocoAdapterConfig& m = {}) {
+                                                             const MujocoAdapterConfig& m = {},
+                                                             GaitKind kind = GaitKind::Scripted) {
   if (Status s = validate(m); !s) return s.error();
-  return run_benchmark_scripted_on<MujocoAdapter>(c, gait, detail::mujoco_maker(m), m.robot);
+  return run_benchmark_scripted_on<MujocoAdapter>(c, gait, detail::mujoco_maker(m), m.robot, kind);
 }
 
 }  // namespace cmoe

@@ -208,6 +208,98 @@ struct has_support_model<S, std::void_t<decltype(std::declval<const S&>().joint_
 template <class S>
 inline constexpr bool is_gait_model_v = detail::is_gait_model<S>::value;
 
+namespace detail {
+// The leg-level pieces the gaits share (this file's ScriptedGait, sim/reactive_gait.hpp's
+// ReactiveGait). Positions are in the heading frame (the world turned by -yaw about z, cy and
+// sy its cosine and sine).
+
+// A grounded leg k's joint targets from the pelvis `pelvis` (upright along the heading) to
+// its foot where it is pinned, at its pin's height (a foot the legs' disagreement lifts a
+// little is pulled back down, not followed up) and as it rests (tilted by the ground under
+// it, so that the pelvis stays upright); an unpinned foot where it is, at height `hold_z`.
+template <class Sim>
+void solve_grounded_leg(const Sim& h, const LegGeometry& g, int k, double cy, double sy, double yaw,
+                        const Eigen::Vector3d& pelvis, double hold_z, double* qk) {
+  Eigen::Vector3d pin_p;
+  Eigen::Matrix3d pin_R;
+  const bool pinned = h.foot_pin(k, pin_p, pin_R);
+  const Eigen::Vector3d w = pinned ? pin_p : h.foot(k).position;
+  Eigen::Vector3d f(cy * w.x() + sy * w.y(), -sy * w.x() + cy * w.y(), w.z());
+  if (!pinned) f.z() = hold_z;
+  const Eigen::Matrix3d Rf = rot_z(-yaw) * (pinned ? pin_R : rotation_wxyz(h.foot(k).quat_wxyz));
+  leg_inverse_kinematics(g, k == 0 ? 1 : -1, f - pelvis, std::atan2(-Rf(2, 0), Rf(0, 0)), std::atan2(Rf(2, 1), Rf(2, 2)), qk);
+}
+
+// A swing leg k's joint targets that put its foot frame at `f`, pitched by `pitch`, from the
+// pelvis as it is (`pelvis_p`, `pelvis_R`): so that it lands where it was planned even when
+// the body leans. Out of the leg's reach the foot goes up rather than along the line to the
+// hip (a foot left low behind a rising pelvis would be dragged forward, into a riser); a foot
+// behind the body that the ankle cannot keep level lifts its heel (toe-off), raised so that
+// the toe (`sole_front` ahead of the foot frame) stays where it was.
+inline void solve_swing_leg(const RobotDescription& robot, const LegGeometry& g, int k, const Eigen::Vector3d& pelvis_p,
+                            const Eigen::Matrix3d& pelvis_R, const Eigen::Vector3d& f, double pitch, double* qk,
+                            double sole_front = 0.12) {
+  const int side = k == 0 ? 1 : -1;
+  auto solve = [&](double foot_pitch, double lift) {
+    Eigen::Vector3d rel = pelvis_R.transpose() * (f + Eigen::Vector3d(0, 0, lift) - pelvis_p);
+    const double reach = 0.995 * (g.hip_chain_drop + g.thigh_length + g.shank_length);
+    const Eigen::Vector3d hip(0, side * g.hip_offset_y, -g.hip_drop);
+    const Eigen::Vector3d d = rel + Eigen::Vector3d(0, 0, g.ankle_length) - hip;
+    const double h2 = d.x() * d.x() + d.y() * d.y();
+    if (d.squaredNorm() > reach * reach && h2 < reach * reach) rel.z() += -std::sqrt(reach * reach - h2) - d.z();
+    const Eigen::Matrix3d Rf = pelvis_R.transpose() * rot_y(foot_pitch);
+    leg_inverse_kinematics(g, side, rel, std::atan2(-Rf(2, 0), Rf(0, 0)), std::atan2(Rf(2, 1), Rf(2, 2)), qk);
+  };
+  solve(pitch, 0.0);
+  const JointSpec& ankle = robot.joints[static_cast<std::size_t>(6 * k + 4)];
+  const double short_by = ankle.lower + 0.05 - qk[4];
+  if (short_by > 0) solve(pitch + short_by, sole_front * std::sin(short_by) + 0.03 * (1 - std::cos(short_by)));
+}
+
+// Tracks joint targets q (at t - dt, t, t + dt; rates and accelerations by central
+// differences) by computed torque: each joint's error decays as a critically damped
+// second-order system of bandwidth w, with the simulator's own joint-space model (H q'' +
+// load, the legs' weight shares `shares` where it takes them) as feed-forward, sent as torque
+// with the PD gains off.
+template <class Sim>
+void track_leg_targets(const Sim& h, const std::array<std::array<double, 12>, 3>& q, double dt, double w,
+                       const std::array<double, 2>& shares, JointCommand& cmd) {
+  const RobotDescription& r = h.robot();
+  std::array<Eigen::Matrix<double, 6, 6>, 2> H;
+  std::array<double, 12> load{};
+  if constexpr (has_support_model<Sim>::value) {
+    h.joint_space_model(H, load, shares);
+  } else {
+    (void)shares;
+    h.joint_space_model(H, load);
+  }
+  Eigen::Matrix<double, 12, 1> qm, qdm;  // (no allocation per physics step)
+  h.joint_positions(qm);
+  h.joint_velocities(qdm);
+  for (int k = 0; k < 2; ++k) {
+    Eigen::Matrix<double, 6, 1> acc;
+    for (int i = 0; i < 6; ++i) {
+      const std::size_t j = static_cast<std::size_t>(6 * k + i);
+      const JointSpec& js = r.joints[j];
+      const double qt = std::clamp(q[1][j], js.lower, js.upper);
+      const double qdt = std::clamp((q[2][j] - q[0][j]) / (2 * dt), -js.velocity_limit, js.velocity_limit);
+      const double qddt = std::clamp((q[2][j] - 2 * q[1][j] + q[0][j]) / (dt * dt), -400.0, 400.0);
+      acc(i) = qddt + 2 * w * (qdt - qdm(static_cast<Index>(j))) + w * w * (qt - qm(static_cast<Index>(j)));
+      cmd.q(static_cast<Index>(j)) = qt;
+      cmd.qd(static_cast<Index>(j)) = qdt;
+    }
+    const Eigen::Matrix<double, 6, 1> tau = H[static_cast<std::size_t>(k)] * acc;
+    for (int i = 0; i < 6; ++i) {
+      const std::size_t j = static_cast<std::size_t>(6 * k + i);
+      const Index jj = static_cast<Index>(j);
+      cmd.kp(jj) = 0;
+      cmd.kd(jj) = 0;
+      cmd.tau_ff(jj) = std::clamp(tau(i) + load[j], -r.joints[j].effort_limit, r.joints[j].effort_limit);
+    }
+  }
+}
+}  // namespace detail
+
 /// The scripted gait (see the file comment). Call reset() after the harness is reset, then
 /// command() before every physics step; it walks along the heading the robot had at reset.
 /// The configuration is taken as given (validate() it first).
@@ -398,43 +490,15 @@ class ScriptedGait {
   void targets_at(const Sim& h, double t, double e, std::array<double, 12>& q) const {
     const Eigen::Vector3d pelvis = pelvis_at(t, e);
     for (int k = 0; k < 2; ++k) {
-      const int side = k == 0 ? 1 : -1;
       double* qk = &q[static_cast<std::size_t>(6 * k)];
       const bool swinging = phase_ == Phase::Single && k == 1 - stance_;
       if (!swinging) {
-        // a grounded foot where it is pinned, at its pin's height (a foot the legs'
-        // disagreement lifts a little is pulled back down, not followed up) and as it rests
-        // (tilted by the ground under it, so that the pelvis stays upright)
-        Eigen::Vector3d pin_p;
-        Eigen::Matrix3d pin_R;
-        const bool pinned = h.foot_pin(k, pin_p, pin_R);
-        Eigen::Vector3d f = to_heading(pinned ? pin_p : h.foot(k).position);
-        if (!pinned) f.z() = hold_[static_cast<std::size_t>(k)].p.z();
-        const Eigen::Matrix3d Rf = detail::rot_z(-yaw_) * (pinned ? pin_R : rotation_wxyz(h.foot(k).quat_wxyz));
-        leg_inverse_kinematics(geometry_, side, f - pelvis, std::atan2(-Rf(2, 0), Rf(0, 0)), std::atan2(Rf(2, 1), Rf(2, 2)), qk);
+        detail::solve_grounded_leg(h, geometry_, k, cy_, sy_, yaw_, pelvis, hold_[static_cast<std::size_t>(k)].p.z(), qk);
         continue;
       }
       // the swing foot to its target in the world, from the pelvis as it is (so that it lands
       // where it was planned even when the body leans), level
-      const Eigen::Vector3d f = swing_at(t);
-      auto solve = [&](double pitch, double lift) {
-        Eigen::Vector3d rel = actual_R_.transpose() * (f + Eigen::Vector3d(0, 0, lift) - actual_p_);
-        // out of the leg's reach, the foot goes up rather than along the line to the hip (a
-        // foot left low behind a rising pelvis would be dragged forward, into a riser)
-        const double reach = 0.995 * (geometry_.hip_chain_drop + geometry_.thigh_length + geometry_.shank_length);
-        const Eigen::Vector3d hip(0, side * geometry_.hip_offset_y, -geometry_.hip_drop);
-        const Eigen::Vector3d d = rel + Eigen::Vector3d(0, 0, geometry_.ankle_length) - hip;
-        const double h2 = d.x() * d.x() + d.y() * d.y();
-        if (d.squaredNorm() > reach * reach && h2 < reach * reach) rel.z() += -std::sqrt(reach * reach - h2) - d.z();
-        const Eigen::Matrix3d Rf = actual_R_.transpose() * detail::rot_y(pitch);
-        leg_inverse_kinematics(geometry_, side, rel, std::atan2(-Rf(2, 0), Rf(0, 0)), std::atan2(Rf(2, 1), Rf(2, 2)), qk);
-      };
-      solve(target_.pitch, 0.0);
-      // a foot behind the body that the ankle cannot keep level lifts its heel (toe-off),
-      // the foot raised so that the toe stays where it was
-      const JointSpec& ankle = h.robot().joints[static_cast<std::size_t>(6 * k + 4)];
-      const double short_by = ankle.lower + 0.05 - qk[4];
-      if (short_by > 0) solve(target_.pitch + short_by, sole_front() * std::sin(short_by) + 0.03 * (1 - std::cos(short_by)));
+      detail::solve_swing_leg(h.robot(), geometry_, k, actual_p_, actual_R_, swing_at(t), target_.pitch, qk);
     }
   }
 
@@ -704,42 +768,7 @@ class ScriptedGait {
   // PD on the targets with the harness's model as feed-forward (see the file comment)
   template <class Sim>
   void track(const Sim& h, const std::array<std::array<double, 12>, 3>& q, double dt, JointCommand& cmd) const {
-    // computed torque: each joint's error decays as a critically damped second-order system
-    // of bandwidth w (the harness's own H and load make it exact up to the step), sent as
-    // torque with the PD gains off
-    const RobotDescription& r = h.robot();
-    std::array<Eigen::Matrix<double, 6, 6>, 2> H;
-    std::array<double, 12> load{};
-    if constexpr (detail::has_support_model<Sim>::value) {
-      h.joint_space_model(H, load, support_shares());
-    } else {
-      h.joint_space_model(H, load);
-    }
-    Eigen::Matrix<double, 12, 1> qm, qdm;  // (no allocation per physics step)
-    h.joint_positions(qm);
-    h.joint_velocities(qdm);
-    const double w = c_.tracking_bandwidth;
-    for (int k = 0; k < 2; ++k) {
-      Eigen::Matrix<double, 6, 1> acc;
-      for (int i = 0; i < 6; ++i) {
-        const std::size_t j = static_cast<std::size_t>(6 * k + i);
-        const JointSpec& js = r.joints[j];
-        const double qt = std::clamp(q[1][j], js.lower, js.upper);
-        const double qdt = std::clamp((q[2][j] - q[0][j]) / (2 * dt), -js.velocity_limit, js.velocity_limit);
-        const double qddt = std::clamp((q[2][j] - 2 * q[1][j] + q[0][j]) / (dt * dt), -400.0, 400.0);
-        acc(i) = qddt + 2 * w * (qdt - qdm(static_cast<Index>(j))) + w * w * (qt - qm(static_cast<Index>(j)));
-        cmd.q(static_cast<Index>(j)) = qt;
-        cmd.qd(static_cast<Index>(j)) = qdt;
-      }
-      const Eigen::Matrix<double, 6, 1> tau = H[static_cast<std::size_t>(k)] * acc;
-      for (int i = 0; i < 6; ++i) {
-        const std::size_t j = static_cast<std::size_t>(6 * k + i);
-        const Index jj = static_cast<Index>(j);
-        cmd.kp(jj) = 0;
-        cmd.kd(jj) = 0;
-        cmd.tau_ff(jj) = std::clamp(tau(i) + load[j], -r.joints[j].effort_limit, r.joints[j].effort_limit);
-      }
-    }
+    detail::track_leg_targets(h, q, dt, c_.tracking_bandwidth, support_shares(), cmd);
   }
 
   static constexpr double kSettle = 0.6;         ///< s to lower the pelvis at the start

@@ -1,0 +1,217 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The reactive gait on the kinematic harness: it walks flat ground and a runway for a whole
+// episode; its command is a function of the simulator's state (two gaits with different pasts
+// give the same command at the same state, bit for bit, where the scripted gait's do not); it
+// takes over a walk the scripted gait began, at any phase; it runs through the benchmark; and
+// as the imitation expert its labels walk the task and depend on the state alone.
+
+#include "cmoe/sim/benchmark.hpp"
+#include "cmoe/sim/gait_expert.hpp"
+#include "cmoe/sim/kinematic_harness.hpp"
+#include "cmoe/sim/locomotion_task.hpp"
+#include "cmoe/sim/reactive_gait.hpp"
+#include "cmoe/terrain/generators.hpp"
+#include "../support/quiet_task.hpp"
+
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <memory>
+#include <string>
+
+using namespace cmoe;
+
+namespace {  // (names of their own: the unity build shares a translation unit with the other sim/ tests)
+
+struct ReactiveWalk {
+  double distance = 0, max_tilt = 0;
+  Index illegal = 0, touchdowns = 0;
+};
+
+KinematicHarness standing_harness(std::shared_ptr<const Heightfield> terrain = nullptr) {
+  KinematicHarness h;
+  if (terrain) REQUIRE(h.set_terrain(terrain).ok());
+  ResetSpec rs;
+  rs.x = 1.0;
+  rs.y = 1.5;
+  h.reset(rs);
+  return h;
+}
+
+// `seconds` of gait g commanding harness h from where it is
+template <class Gait>
+ReactiveWalk walk_reactive(KinematicHarness& h, Gait& g, double seconds) {
+  JointCommand cmd = JointCommand::zeros(12);
+  ReactiveWalk w;
+  const double x0 = h.base_pose().position.x();
+  const Index t0 = h.events().touchdowns;
+  const Index n = static_cast<Index>(std::lround(seconds / h.physics_dt()));
+  for (Index i = 0; i < n; ++i) {
+    g.command(h, cmd);
+    h.set_joint_command(cmd);
+    h.step();
+    w.max_tilt = std::max(w.max_tilt, projected_gravity_wxyz(h.base_pose().quat_wxyz).head<2>().norm());
+    w.illegal = std::max(w.illegal, h.illegal_contacts());
+    if (w.illegal > 0 || w.max_tilt > 0.84) break;
+  }
+  w.distance = h.base_pose().position.x() - x0;
+  w.touchdowns = h.events().touchdowns - t0;
+  return w;
+}
+
+}  // namespace
+
+TEST_CASE("the reactive gait walks flat ground and a flat runway for a whole episode") {
+  for (const bool runway : {false, true}) {
+    Rng r(1);
+    KinematicHarness h =
+        standing_harness(runway ? std::make_shared<Heightfield>(make_runway(TerrainType::Flat, 0.0, r).field) : nullptr);
+    ReactiveGait g;
+    g.reset(h);
+    const ReactiveWalk w = walk_reactive(h, g, 20.0);
+    INFO((runway ? "runway" : "plane") << ": " << w.distance << " m, " << w.touchdowns << " touchdowns, tilt " << w.max_tilt);
+    CHECK(w.illegal == 0);
+    CHECK(w.max_tilt < 0.2);
+    // 0.5 m/s nominal: most of it over 20 s, a step of 0.2 m at a time
+    CHECK(w.distance > 8.0);
+    CHECK(w.touchdowns >= 40);
+  }
+}
+
+TEST_CASE("the reactive gait's command is a function of the state, the scripted gait's is not") {
+  // one gait of each kind walks 3 s; a second, reset at the same start (the same heading) but
+  // never run since, is asked at the states the walk passes through
+  for (const GaitKind kind : {GaitKind::Reactive, GaitKind::Scripted}) {
+    KinematicHarness h = standing_harness();
+    WalkingGait walked(ScriptedGaitConfig{}, kind), fresh(ScriptedGaitConfig{}, kind);
+    walked.reset(h);
+    fresh.reset(h);
+    const WalkingGait fresh_at_start = fresh;
+    JointCommand a = JointCommand::zeros(12), b = JointCommand::zeros(12);
+    int compared = 0, equal = 0;
+    for (int i = 0; i < 600; ++i) {
+      walked.command(h, a);
+      if (i % 50 == 49) {
+        WalkingGait f = fresh_at_start;  // (its command may change what it holds: a copy each time)
+        f.command(h, b);
+        ++compared;
+        if (a.tau_ff == b.tau_ff && a.q == b.q && a.qd == b.qd) ++equal;
+      }
+      h.set_joint_command(a);
+      h.step();
+    }
+    INFO(std::string(to_string(kind)) << ": " << equal << " of " << compared << " commands equal");
+    if (kind == GaitKind::Reactive) {
+      CHECK(equal == compared);
+    } else {
+      CHECK(equal == 0);  // its clock and plan are not in the state
+    }
+    CHECK(h.base_pose().position.x() > 1.5);  // (it walked, from x = 1)
+  }
+}
+
+TEST_CASE("the reactive gait takes over a walk the scripted gait began, at any phase") {
+  for (const double handover : {0.9, 1.23, 1.57, 2.01}) {
+    KinematicHarness h = standing_harness();
+    ScriptedGait s;
+    s.reset(h);
+    const ReactiveWalk before = walk_reactive(h, s, handover);
+    REQUIRE(before.illegal == 0);
+    ReactiveGait g;
+    g.reset(h);
+    const ReactiveWalk w = walk_reactive(h, g, 10.0);
+    INFO("taken over at " << handover << " s: " << w.distance << " m, tilt " << w.max_tilt);
+    CHECK(w.illegal == 0);
+    CHECK(w.max_tilt < 0.2);
+    CHECK(w.distance > 4.0);
+  }
+}
+
+TEST_CASE("the reactive gait in the benchmark, and what it reads") {
+  BenchmarkConfig c;
+  c.robots = 4;
+  c.threads = 1;
+  c.seconds = 10;
+  c.terrains = {TerrainType::Flat};
+  const auto rep = run_benchmark_scripted(c, ScriptedGaitConfig{}, {}, GaitKind::Reactive);
+  REQUIRE(rep.ok());
+  const TerrainResult& t = rep.value().terrains.at(0);
+  MESSAGE("reactive gait, flat, 10 s: success " << t.success_rate << ", " << t.mean_distance << " m");
+  CHECK(t.success_rate >= 0.75);
+  CHECK(t.mean_distance > 3.0);
+
+  // the reading: single support on one foot with the other in the air, its phase inside the
+  // window, and a foothold a step ahead of the stance foot
+  KinematicHarness h = standing_harness();
+  ReactiveGait g;
+  g.reset(h);
+  JointCommand cmd = JointCommand::zeros(12);
+  int singles = 0;
+  for (int i = 0; i < 400; ++i) {
+    g.command(h, cmd);
+    const ReactiveGait::Reading& r = g.reading();
+    if (r.single && !h.foot(1 - r.stance).contact) {
+      ++singles;
+      CHECK(h.foot(r.stance).contact);
+      CHECK(r.phase > -0.1);
+      CHECK(r.phase < 1.5);
+      const double ahead = (g.foothold() - h.foot(r.stance).position).x();
+      CHECK(ahead == doctest::Approx(g.config().step_length).epsilon(0.05));
+    }
+    h.set_joint_command(cmd);
+    h.step();
+  }
+  CHECK(singles > 100);
+}
+
+TEST_CASE("the reactive expert's labels walk the task and depend on the state alone") {
+  const RobotDescription robot = g1_description();
+  GaitExpertConfig xc;
+  xc.gait_kind = GaitKind::Reactive;
+  xc.gait.speed = 0.5;
+  REQUIRE(validate(xc).ok());
+  KinematicHarness sim;
+  LocomotionTask<KinematicHarness> task{test::quiet_task_config(), robot};
+  REQUIRE(task.bind(sim).ok());
+  Rng rng(4);
+  EpisodeSpec sp;
+  sp.x = 1.0;
+  sp.y = 1.5;
+  task.reset(sim, sp, rng);
+  GaitExpert<KinematicHarness> follows(xc), fresh(xc);
+  follows.reset(sim);
+  fresh.reset(sim);
+  const GaitExpert<KinematicHarness> fresh_at_start = fresh;
+  const double x0 = sim.base_pose().position.x();
+  Vector<double> a(12), b(12);
+  int compared = 0, equal = 0;
+  StepOutcome o;
+  for (int t = 0; t < 250 && !(o.terminated || o.truncated); ++t) {  // 5 s
+    follows.label(sim, robot, a);
+    if (t % 25 == 24) {
+      GaitExpert<KinematicHarness> f = fresh_at_start;
+      f.label(sim, robot, b);
+      ++compared;
+      if (a == b) ++equal;
+    }
+    o = task.step_with_commands(sim, a, [&](const KinematicHarness& h, JointCommand&) { follows.observe(h); }, rng);
+  }
+  const double d = sim.base_pose().position.x() - x0;
+  MESSAGE("the reactive expert's labels as actions, 5 s: " << d << " m; " << equal << " of " << compared
+                                                            << " labels equal to a fresh expert's");
+  CHECK_FALSE(o.terminated);
+  CHECK(d > 1.5);
+  CHECK(equal == compared);
+  CHECK(follows.restarts() == 0);
+  CHECK(follows.teacher().kind() == GaitKind::Reactive);
+}
+
+TEST_CASE("gait kinds by name") {
+  GaitKind k = GaitKind::Scripted;
+  CHECK(gait_kind_from_string("reactive", k));
+  CHECK(k == GaitKind::Reactive);
+  CHECK(gait_kind_from_string("scripted", k));
+  CHECK(k == GaitKind::Scripted);
+  CHECK_FALSE(gait_kind_from_string("clocked", k));
+  CHECK(std::string(to_string(GaitKind::Reactive)) == "reactive");
+}
