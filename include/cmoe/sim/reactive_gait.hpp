@@ -200,11 +200,7 @@ class ReactiveGait {
   double inset_y(const State& s, int k) const { return s.f[static_cast<std::size_t>(k)].y() - (k == 0 ? 1.0 : -1.0) * c_.inset; }
   // the highest pelvis (at x, y) from which leg k reaches its foot frame at f
   double reach_height(const Eigen::Vector3d& f, int k, double x, double y) const {
-    const double side = k == 0 ? 1.0 : -1.0;
-    const double dx = f.x() - x, dy = f.y() - (y + side * geometry_.hip_offset_y);
-    const double d = c_.leg_reach;
-    return f.z() + geometry_.ankle_length + geometry_.hip_drop + geometry_.hip_chain_drop +
-           std::sqrt(std::max(0.0, d * d - dx * dx - dy * dy));
+    return detail::pelvis_reach_height(geometry_, c_.leg_reach, f, k, x, y);
   }
 
   // the support, the phase, the foothold (into reading_) and the pelvis's velocity v

@@ -213,6 +213,14 @@ namespace detail {
 // ReactiveGait). Positions are in the heading frame (the world turned by -yaw about z, cy and
 // sy its cosine and sine).
 
+// The highest pelvis (heading frame, at x, y) from which leg k (0 left) reaches its foot frame
+// at f with its hip-to-ankle distance at most `reach`.
+inline double pelvis_reach_height(const LegGeometry& g, double reach, const Eigen::Vector3d& f, int k, double x, double y) {
+  const double side = k == 0 ? 1.0 : -1.0;
+  const double dx = f.x() - x, dy = f.y() - (y + side * g.hip_offset_y);
+  return f.z() + g.ankle_length + g.hip_drop + g.hip_chain_drop + std::sqrt(std::max(0.0, reach * reach - dx * dx - dy * dy));
+}
+
 // A grounded leg k's joint targets from the pelvis `pelvis` (upright along the heading) to
 // its foot where it is pinned, at its pin's height (a foot the legs' disagreement lifts a
 // little is pulled back down, not followed up) and as it rests (tilted by the ground under
@@ -477,11 +485,7 @@ class ScriptedGait {
 
   // the highest pelvis (at x, y) from which leg k reaches its foot frame at f
   double reach_height(const Eigen::Vector3d& f, int k, double x, double y) const {
-    const double side = k == 0 ? 1.0 : -1.0;
-    const double dx = f.x() - x, dy = f.y() - (y + side * geometry_.hip_offset_y);
-    const double d = c_.leg_reach;
-    return f.z() + geometry_.ankle_length + geometry_.hip_drop + geometry_.hip_chain_drop +
-           std::sqrt(std::max(0.0, d * d - dx * dx - dy * dy));
+    return detail::pelvis_reach_height(geometry_, c_.leg_reach, f, k, x, y);
   }
 
   // the joint targets at phase time t: both legs from the planned pelvis (upright, along the
