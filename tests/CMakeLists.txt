@@ -200,9 +200,16 @@ if(TARGET cmoe_reward_probe)
   set_tests_properties(tool_cmoe_reward_probe_continue PROPERTIES PASS_REGULAR_EXPRESSION "times in 1 episodes, [^\n]*: continue;")
   add_test(NAME tool_cmoe_reward_probe_reactive
            COMMAND cmoe_reward_probe --episodes 1 --steps 5 --disturbances off --expert-kind reactive)
-  set_tests_properties(tool_cmoe_reward_probe_reactive PROPERTIES PASS_REGULAR_EXPRESSION "expert_noise .*\n\\(the reactive expert took up")
+  set_tests_properties(tool_cmoe_reward_probe_reactive PROPERTIES PASS_REGULAR_EXPRESSION "expert_noise .*\n\\(the reactive expert, torque labels, took up")
   add_test(NAME tool_cmoe_reward_probe_bad_kind COMMAND cmoe_reward_probe --episodes 1 --steps 5 --expert-kind clocked)
-  set_tests_properties(tool_cmoe_reward_probe_bad_kind PROPERTIES WILL_FAIL TRUE)
+  # targets labels (GaitExpertConfig::label), named in the summary; a bad label or bandwidth refused
+  add_test(NAME tool_cmoe_reward_probe_targets
+           COMMAND cmoe_reward_probe --episodes 1 --steps 5 --disturbances off --expert-label targets --expert-label-bandwidth 20)
+  set_tests_properties(tool_cmoe_reward_probe_targets PROPERTIES PASS_REGULAR_EXPRESSION "expert_noise .*\n\\(the scripted expert, targets labels, took up")
+  add_test(NAME tool_cmoe_reward_probe_bad_label COMMAND cmoe_reward_probe --episodes 1 --steps 5 --expert-label pd)
+  add_test(NAME tool_cmoe_reward_probe_bad_label_bandwidth COMMAND cmoe_reward_probe --episodes 1 --steps 5 --expert-label targets --expert-label-bandwidth 500)
+  set_tests_properties(tool_cmoe_reward_probe_bad_kind tool_cmoe_reward_probe_bad_label tool_cmoe_reward_probe_bad_label_bandwidth
+                       PROPERTIES WILL_FAIL TRUE)
   add_test(NAME tool_cmoe_reward_probe_smoothing
            COMMAND cmoe_reward_probe --episodes 1 --steps 5 --disturbances off --expert-smoothing 0.3 --expert-gait tracking_bandwidth=25)
   set_tests_properties(tool_cmoe_reward_probe_smoothing PROPERTIES PASS_REGULAR_EXPRESSION "label smoothing 0.30, tracking bandwidth 25.0 rad/s")
@@ -210,6 +217,15 @@ if(TARGET cmoe_reward_probe)
   add_test(NAME tool_cmoe_reward_probe_dump
            COMMAND cmoe_reward_probe --episodes 3 --steps 30 --disturbances off --dump-labels ${CMOE_TEST_TMP_DIR}/labels.bin)
   set_tests_properties(tool_cmoe_reward_probe_dump PROPERTIES FIXTURES_SETUP labels_dump)
+  # --dump-noisy: the states of the labels with noise on them (not the expert row's states)
+  add_test(NAME tool_cmoe_reward_probe_dump_noisy
+           COMMAND cmoe_reward_probe --episodes 3 --steps 30 --disturbances off --std 0.3 --dump-noisy
+                   --dump-labels ${CMOE_TEST_TMP_DIR}/labels_noisy.bin)
+  set_tests_properties(tool_cmoe_reward_probe_dump_noisy PROPERTIES FIXTURES_SETUP labels_noisy_dump)
+  add_test(NAME tool_cmoe_reward_probe_dump_noisy_differs
+           COMMAND ${CMAKE_COMMAND} -E compare_files ${CMOE_TEST_TMP_DIR}/labels.bin ${CMOE_TEST_TMP_DIR}/labels_noisy.bin)
+  set_tests_properties(tool_cmoe_reward_probe_dump_noisy_differs PROPERTIES FIXTURES_REQUIRED "labels_dump;labels_noisy_dump"
+                       WILL_FAIL TRUE)
   # the policy row: with --policy-mix 1 it executes the labels, so it visits the expert row's
   # states and dumps the same records, byte for byte; with 0 the model drives
   set(_probe_policy ${PROJECT_SOURCE_DIR}/models/cmoe_small_harness.cmoe)
@@ -322,6 +338,8 @@ if(TARGET cmoe_train)
   add_test(NAME tool_cmoe_train_bad_expert_iterations COMMAND cmoe_train --imitation 1 --expert-iterations 0 --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_replan COMMAND cmoe_train --imitation 1 --expert-replan resume --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_expert_kind COMMAND cmoe_train --imitation 1 --expert-kind clocked --out ${_train}/d)
+  add_test(NAME tool_cmoe_train_bad_expert_label COMMAND cmoe_train --imitation 1 --expert-label pd --out ${_train}/d)
+  add_test(NAME tool_cmoe_train_bad_label_bandwidth COMMAND cmoe_train --imitation 1 --expert-label targets --expert-label-bandwidth 500 --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_hold COMMAND cmoe_train --imitation 1 --imitation-iterations 5 --imitation-hold 5 --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_lift_wait COMMAND cmoe_train --imitation 1 --expert-lift-wait 0.5 --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_expert_observed COMMAND cmoe_train --imitation 1 --expert-observed expert --out ${_train}/d)
@@ -339,7 +357,8 @@ if(TARGET cmoe_train)
                        tool_cmoe_train_bad_expert_gait_name tool_cmoe_train_bad_expert_gait_value tool_cmoe_train_bad_expert_observed
                        tool_cmoe_train_bad_expert_smoothing tool_cmoe_train_replay_steps_without_buffer
                        tool_cmoe_train_replay_without_imitation tool_cmoe_train_bad_replay
-                       tool_cmoe_train_bad_replan tool_cmoe_train_bad_expert_kind tool_cmoe_train_bad_hold tool_cmoe_train_bad_lift_wait
+                       tool_cmoe_train_bad_replan tool_cmoe_train_bad_expert_kind tool_cmoe_train_bad_expert_label
+                       tool_cmoe_train_bad_label_bandwidth tool_cmoe_train_bad_hold tool_cmoe_train_bad_lift_wait
                        tool_cmoe_train_bad_harness_name tool_cmoe_train_bad_harness_value PROPERTIES WILL_FAIL TRUE)
   # imitation of the scripted gait: the log's weight holds for --imitation-hold iterations, then
   # falls to 0 at --imitation-iterations (2, 2, then 1 half-way from 1 to 3; the expert mixed
@@ -352,14 +371,14 @@ if(TARGET cmoe_train)
                    --expert-share 0.5 --expert-mix actions --expert-iterations 4 --expert-replan continue
                    --expert-lift-wait 0.2 --expert-observed policy --expert-smoothing 0.3 --imitation-replay 64 --imitation-replay-steps 2 --harness joint_compliance=0.5 --harness slip_tolerance=0.02 --init-std 0.05 --entropy-coef 0 --commands forward --disturbances off
                    --out ${_train}/f)
-  # the reactive gait as the expert, named in the run's metadata
+  # the reactive gait as the expert with targets labels, named in the run's metadata
   add_test(NAME tool_cmoe_train_reactive_expert
            COMMAND cmoe_train --iterations 1 --envs 4 --steps 4 --imitation 1 --expert-share 1 --expert-kind reactive
-                   --disturbances off --out ${_train}/g)
+                   --expert-label targets --expert-label-bandwidth 20 --disturbances off --out ${_train}/g)
   set_tests_properties(tool_cmoe_train_reactive_expert PROPERTIES FIXTURES_SETUP train_g)
   add_test(NAME tool_cmoe_train_reactive_expert_metadata COMMAND cmoe_inspect ${_train}/g/model.cmoe)
   set_tests_properties(tool_cmoe_train_reactive_expert_metadata PROPERTIES FIXTURES_REQUIRED train_g
-                       PASS_REGULAR_EXPRESSION "\"expert_kind\": *\"reactive\"")
+                       PASS_REGULAR_EXPRESSION "\"expert_kind\": *\"reactive\",[^}]*\"expert_label\": *\"targets\",[^}]*\"expert_label_bandwidth\": *20")
   add_test(NAME tool_cmoe_train_imitation_log COMMAND ${CMAKE_COMMAND} -E cat ${_train}/f/log.csv)
   set_tests_properties(tool_cmoe_train_imitation PROPERTIES FIXTURES_SETUP train_f)
   set_tests_properties(tool_cmoe_train_imitation_log PROPERTIES FIXTURES_REQUIRED train_f

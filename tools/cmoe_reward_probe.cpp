@@ -23,7 +23,8 @@
 //                     [--difficulty D] [--disturbances on|off] [--expert-replan restart|continue]
 //                     [--expert-lift-wait F] [--expert-gait NAME=VALUE]... [--expert-smoothing S]
 //                     [--dump-labels FILE] [--policy MODEL] [--policy-mix F]
-//                     [--expert-kind scripted|reactive]
+//                     [--expert-kind scripted|reactive] [--expert-label torque|targets]
+//                     [--expert-label-bandwidth W] [--dump-noisy]
 //
 // --disturbances off leaves out the random forces on the base and the pushes, and
 // --expert-replan sets how the expert takes up a plan the robot has left and --expert-lift-wait
@@ -31,11 +32,15 @@
 // --expert-smoothing moves its labels towards the previous executed action (cmoe_train's flags
 // of the same names; the `aware` and `aware_pd` rows run the gait with the same parameters);
 // --expert-kind reactive makes the reactive gait (sim/reactive_gait.hpp) the expert and the
-// gait of those rows.
+// gait of those rows. --expert-label targets labels with the gait's joint targets, their
+// feed-forward and --expert-label-bandwidth W of feedback through the PD instead of its
+// torques (GaitExpertConfig::label, sim/gait_expert.hpp).
 // --dump-labels FILE writes the `expert` row's policy observations and labels, for
 // tools/fit_labels.py: the 8 bytes "CMOELBL1", int32 observation size and action count, then
 // per policy step float32 [actor observation, label, episode index]; with --policy, the
-// `policy` row's instead (the states the model visits, labelled).
+// `policy` row's instead (the states the model visits, labelled); with --dump-noisy, the
+// `expert_noise` row's (the states of the labels with noise of std --std on them, labelled
+// clean: demonstrations with noise injected, which reach states off the expert's own walk).
 
 #include "cmoe/sim/benchmark.hpp"
 #include "cmoe/sim/gait_expert.hpp"
@@ -67,7 +72,8 @@ int usage() {
                "usage: cmoe_reward_probe [--episodes N] [--steps T] [--std S] [--seed S] [--terrain NAME] [--difficulty D]\n"
                "         [--disturbances on|off] [--expert-replan restart|continue] [--expert-lift-wait F]\n"
                "         [--expert-gait NAME=VALUE]... [--expert-smoothing S] [--dump-labels FILE]\n"
-               "         [--policy MODEL] [--policy-mix F] [--expert-kind scripted|reactive]\n");
+               "         [--policy MODEL] [--policy-mix F] [--expert-kind scripted|reactive]\n"
+               "         [--expert-label torque|targets] [--expert-label-bandwidth W] [--dump-noisy]\n");
   return 2;
 }
 
@@ -76,9 +82,12 @@ int usage() {
 int main(int argc, char** argv) {
   using namespace cmoe;
   double episodes = 64, max_steps = 500, std_dev = 0.5, seed = 3, difficulty = 0.0, smoothing = 0, lift_wait = 0,
-         policy_mix = 0;
+         policy_mix = 0, label_bw = 0;
   ScriptedGaitConfig gait_config = terrain_aware_gait();
-  std::string terrain_name = "flat", disturbances = "on", expert_replan = "restart", dump_path, policy_path, expert_kind = "scripted";
+  std::string terrain_name = "flat", disturbances = "on", expert_replan = "restart", dump_path, policy_path, expert_kind = "scripted",
+              expert_label = "torque";
+  ExpertLabel label = ExpertLabel::Torque;
+  bool dump_noisy = false;
   ExpertReplan replan = ExpertReplan::Restart;
   GaitKind kind = GaitKind::Scripted;
   for (int i = 1; i < argc; ++i) {
@@ -92,9 +101,12 @@ int main(int argc, char** argv) {
     else if (a == "--disturbances" && i + 1 < argc) disturbances = argv[++i];
     else if (a == "--expert-replan" && i + 1 < argc) expert_replan = argv[++i];
     else if (a == "--expert-kind" && i + 1 < argc) expert_kind = argv[++i];
+    else if (a == "--expert-label" && i + 1 < argc) expert_label = argv[++i];
+    else if (a == "--expert-label-bandwidth" && number(label_bw)) {}
     else if (a == "--expert-lift-wait" && number(lift_wait)) gait_config.lift_wait = lift_wait;
     else if (a == "--expert-smoothing" && number(smoothing)) {}
     else if (a == "--dump-labels" && i + 1 < argc) dump_path = argv[++i];
+    else if (a == "--dump-noisy") dump_noisy = true;
     else if (a == "--policy" && i + 1 < argc) policy_path = argv[++i];
     else if (a == "--policy-mix" && number(policy_mix)) {}
     else if (a == "--expert-gait" && i + 1 < argc) {
@@ -122,16 +134,18 @@ int main(int argc, char** argv) {
   if (!(episodes >= 1 && episodes <= 1e6 && max_steps >= 1 && max_steps <= 1e6 && std_dev >= 0 && std_dev <= 10 &&
         difficulty >= 0 && difficulty <= 1 && seed >= 0 && policy_mix >= 0 && policy_mix <= 1) ||
       (disturbances != "on" && disturbances != "off") || !expert_replan_from_string(expert_replan, replan) ||
-      !gait_kind_from_string(expert_kind, kind)) {
+      !gait_kind_from_string(expert_kind, kind) || !expert_label_from_string(expert_label, label)) {
     std::fprintf(stderr, "--episodes, --steps: >= 1; --std in [0, 10]; --difficulty in [0, 1]; --seed >= 0;"
                          " --policy-mix in [0, 1]; --disturbances: on or off; --expert-replan: restart or continue;"
-                         " --expert-kind: scripted or reactive\n");
+                         " --expert-kind: scripted or reactive; --expert-label: torque or targets\n");
     return 2;
   }
   GaitExpertConfig xc;
   xc.replan = replan;
   xc.gait = gait_config;
   xc.gait_kind = kind;
+  xc.label = label;
+  xc.label_bandwidth = label_bw;
   xc.label_smoothing = smoothing;
   if (Status s = validate(xc); !s) {
     std::fprintf(stderr, "--expert-lift-wait, --expert-gait, --expert-smoothing: %s\n", s.message().c_str());
@@ -140,7 +154,7 @@ int main(int argc, char** argv) {
   ActorCritic<float> model;
   if (!policy_path.empty() && !cmoe_tools::load_harness_model(policy_path, model)) return 1;
   const int n_modes = policy_path.empty() ? 6 : 7;
-  const int dump_mode = policy_path.empty() ? 4 : 6;
+  const int dump_mode = dump_noisy ? 5 : policy_path.empty() ? 4 : 6;
   Rng terrain_rng(static_cast<std::uint64_t>(seed));
   auto field = std::make_shared<Heightfield>(make_runway(terrain, difficulty, terrain_rng).field);
   const RobotDescription robot = g1_description();
@@ -261,9 +275,9 @@ int main(int argc, char** argv) {
     std::printf("%-12s %9.1f %12.5f %12.4f %7.3f m/s\n", names[mode], p.steps / p.episodes, p.reward / p.steps, p.worst,
                 p.vx / p.steps);
   }
-  std::printf("(the %s expert took up its plan again %ld and %ld times in %g episodes, without and with the noise: %s;"
-              " label smoothing %.2f, tracking bandwidth %.1f rad/s)\n",
-              to_string(xc.gait_kind), static_cast<long>(replans[4]), static_cast<long>(replans[5]), episodes,
+  std::printf("(the %s expert, %s labels, took up its plan again %ld and %ld times in %g episodes, without and with"
+              " the noise: %s; label smoothing %.2f, tracking bandwidth %.1f rad/s)\n",
+              to_string(xc.gait_kind), to_string(xc.label), static_cast<long>(replans[4]), static_cast<long>(replans[5]), episodes,
               expert_replan.c_str(), xc.label_smoothing, xc.gait.tracking_bandwidth);
   if (n_modes == 7)
     std::printf("(policy %s, mixed with the labels by %.2f: mse(mean, label) %.4f per step; the expert took up its plan"

@@ -38,7 +38,10 @@
 // (ScriptedGaitConfig::lift_wait): the labels keep asking for the same foot instead of moving
 // on to the other one while the robot stands. --expert-kind reactive labels with the reactive
 // gait instead (sim/reactive_gait.hpp: no clock, no plan; its labels depend on the state
-// alone, and --expert-replan and --expert-lift-wait have nothing to act on). Not in the
+// alone, and --expert-replan and --expert-lift-wait have nothing to act on).
+// --expert-label targets labels with the gait's joint targets, their feed-forward and
+// --expert-label-bandwidth W of feedback on them through the PD, instead of the gait's
+// computed torque (torque, the default; GaitExpertConfig::label, sim/gait_expert.hpp). Not in the
 // paper: the harness's own shortcut to walking on 2 cores (docs/results.md). --commands
 // forward draws only the hard commands (straight ahead, 0.3-1 m/s), which the gait's walk
 // ahead matches. --disturbances off trains without the random forces on the base and the
@@ -112,7 +115,7 @@ int usage() {
                "         [--imitation COEF] [--imitation-iterations K] [--imitation-hold H] [--expert-share F]\n"
                "         [--commands mixed|forward] [--expert-mix environments|actions] [--expert-iterations K]\n"
                "         [--expert-replan continue|restart] [--expert-lift-wait F] [--disturbances on|off]\n"
-               "         [--expert-kind scripted|reactive]\n"
+               "         [--expert-kind scripted|reactive] [--expert-label torque|targets] [--expert-label-bandwidth W]\n"
                "         [--harness NAME=VALUE]... [--expert-gait NAME=VALUE]... [--expert-observed executed|policy]\n"
                "         [--expert-smoothing S] [--imitation-replay N] [--imitation-replay-steps K]\n");
   return 2;
@@ -168,13 +171,15 @@ std::string duration(double s) {
 int main(int argc, char** argv) {
   std::string variant_name = "cmoe", size = "small", out = "train", resume;
   std::string schedule = "adaptive", latent, positive, commands = "mixed", disturbances = "on", expert_mix = "environments";
-  std::string expert_replan = "restart", expert_observed = "executed", expert_kind = "scripted";
+  std::string expert_replan = "restart", expert_observed = "executed", expert_kind = "scripted", expert_label = "torque";
   cmoe::ExpertReplan replan = cmoe::ExpertReplan::Restart;
   cmoe::GaitKind gait_kind = cmoe::GaitKind::Scripted;
+  cmoe::ExpertLabel label_kind = cmoe::ExpertLabel::Torque;
   double envs = 256, iterations = 500, steps = 24, threads = 2, seed = 1, every = 25;
   const double unset = std::numeric_limits<double>::quiet_NaN();
   double init_std = unset, epochs = unset, lr = unset, imitation = 0, imitation_iterations = unset, expert_share = 0, entropy_coef = unset;
-  double expert_iterations = unset, imitation_hold = 0, lift_wait = 0, label_smoothing = 0, replay = 0, replay_steps = 0;
+  double expert_iterations = unset, imitation_hold = 0, lift_wait = 0, label_smoothing = 0, replay = 0, replay_steps = 0,
+         label_bandwidth = 0;
   std::vector<cmoe::Index> actor_hidden, critic_hidden;
   std::vector<std::pair<cmoe::RewardTerm, double>> reward_weights;  // --reward, in order
   bool quiet = false, fixed_std = false;
@@ -234,6 +239,8 @@ int main(int argc, char** argv) {
     else if (a == "--expert-iterations" && number(expert_iterations)) {}
     else if (a == "--expert-replan" && i + 1 < argc) expert_replan = argv[++i];
     else if (a == "--expert-kind" && i + 1 < argc) expert_kind = argv[++i];
+    else if (a == "--expert-label" && i + 1 < argc) expert_label = argv[++i];
+    else if (a == "--expert-label-bandwidth" && number(label_bandwidth)) {}
     else if (a == "--expert-observed" && i + 1 < argc) expert_observed = argv[++i];
     else if (a == "--expert-smoothing" && number(label_smoothing)) {}
     else if (a == "--imitation-replay" && number(replay)) {}
@@ -301,10 +308,10 @@ int main(int argc, char** argv) {
       !(imitation_hold >= 0 && imitation_hold < imitation_iterations) ||
       !(expert_share >= 0 && expert_share <= 1) || (expert_share > 0 && !(imitation > 0)) ||
       (expert_mix != "environments" && expert_mix != "actions") || !cmoe::expert_replan_from_string(expert_replan, replan) ||
-      !cmoe::gait_kind_from_string(expert_kind, gait_kind) || (commands != "mixed" && commands != "forward") || (expert_observed != "executed" && expert_observed != "policy") ||
+      !cmoe::gait_kind_from_string(expert_kind, gait_kind) || !cmoe::expert_label_from_string(expert_label, label_kind) || (commands != "mixed" && commands != "forward") || (expert_observed != "executed" && expert_observed != "policy") ||
       (disturbances != "on" && disturbances != "off")) {
     std::fprintf(stderr, "--imitation: in [0, 1e6]; --imitation-iterations, --expert-iterations: at least 1; --imitation-hold: in [0, --imitation-iterations); --expert-share: in [0, 1],"
-                         " with --imitation; --expert-mix: environments or actions; --expert-replan: continue or restart; --expert-kind: scripted or reactive; --expert-observed: executed or policy; --commands: mixed or forward; --disturbances: on or off\n");
+                         " with --imitation; --expert-mix: environments or actions; --expert-replan: continue or restart; --expert-kind: scripted or reactive; --expert-label: torque or targets; --expert-observed: executed or policy; --commands: mixed or forward; --disturbances: on or off\n");
     return 2;
   }
   const bool only_positive = positive == "on";
@@ -340,10 +347,12 @@ int main(int argc, char** argv) {
   ec.expert = imitation > 0;
   ec.expert_config.replan = replan;
   ec.expert_config.gait_kind = gait_kind;
+  ec.expert_config.label = label_kind;
+  ec.expert_config.label_bandwidth = label_bandwidth;
   ec.expert_config.gait = expert_gait;
   ec.expert_config.label_smoothing = label_smoothing;
   if (cmoe::Status s = cmoe::validate(ec.expert_config); !s) {  // (with or without --imitation)
-    std::fprintf(stderr, "--expert-gait, --expert-smoothing: %s\n", s.message().c_str());
+    std::fprintf(stderr, "--expert-gait, --expert-smoothing, --expert-label-bandwidth: %s\n", s.message().c_str());
     return 2;
   }
   nlohmann::json weights = nlohmann::json::object();
@@ -402,7 +411,8 @@ int main(int argc, char** argv) {
                {"imitation", imitation}, {"imitation_iterations", imitation_iterations},
                {"imitation_hold", imitation_hold}, {"expert_share", expert_share},
                {"expert_mix", expert_mix}, {"expert_iterations", expert_iterations},
-               {"expert_replan", expert_replan}, {"expert_kind", expert_kind}, {"expert_lift_wait", expert_gait.lift_wait}, {"expert_gait", gait_overrides},
+               {"expert_replan", expert_replan}, {"expert_kind", expert_kind}, {"expert_label", expert_label},
+               {"expert_label_bandwidth", label_bandwidth}, {"expert_lift_wait", expert_gait.lift_wait}, {"expert_gait", gait_overrides},
                {"expert_observed", cmoe::to_string(observed)}, {"expert_label_smoothing", label_smoothing},
                {"imitation_replay", pc.imitation_replay}, {"imitation_replay_steps", pc.imitation_replay_steps},
                {"harness", harness_overrides},

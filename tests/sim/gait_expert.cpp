@@ -3,7 +3,8 @@
 // averages the gait's torques over the step (checked against the gait's own commands, run
 // independently), its labels walk the task that a standing robot does not, it starts its gait
 // again where the robot left the plan, with lift_wait its stepping phase waits for the robot's
-// foot, label_smoothing moves a label towards the previous action, and an environment's expert
+// foot, label_smoothing moves a label towards the previous action, targets labels give the
+// gait's targets at the nominal gains with its feed-forward, and an environment's expert
 // follows the episode without changing it.
 
 #include "cmoe/rl/runner.hpp"
@@ -90,6 +91,78 @@ TEST_CASE("the expert's label: the held PD target that averages the gait's torqu
   x.label(e.sim, robot, again);
   CHECK(again == a);
   CHECK(e.sim.base_pose().position == p);
+}
+
+TEST_CASE("targets labels: the held PD target gives the gait's targets at the nominal gains, with its feed-forward") {
+  const RobotDescription robot = g1_description();
+  for (const double w : {0.0, 20.0}) {
+    INFO("label bandwidth " << w);
+    Episode e;
+    GaitExpertConfig xc;
+    xc.label = ExpertLabel::Targets;
+    xc.label_bandwidth = w;
+    REQUIRE(validate(xc).ok());
+    GaitExpert<KinematicHarness> x(xc);
+    x.reset(e.sim);
+    (void)drive(e, x, 40, true);
+    Vector<double> a(12);
+    x.label(e.sim, robot, a);
+    REQUIRE(a.allFinite());
+    // the gait's next step on copies: its targets, their rates and accelerations, its model
+    KinematicHarness h = e.sim;
+    WalkingGait g = x.teacher();
+    JointCommand c = JointCommand::zeros(12);
+    Eigen::Matrix<double, 12, 1> q, qd, tau_want = Eigen::Matrix<double, 12, 1>::Zero(), tau_pd = tau_want;
+    for (Index k = 0; k < robot.decimation; ++k) {
+      g.command(h, c);
+      h.joint_positions(q);
+      h.joint_velocities(qd);
+      const detail::TrackingModel& m = g.tracking_model();
+      for (int leg = 0; leg < 2; ++leg) {
+        Eigen::Matrix<double, 6, 1> acc;
+        for (int r = 0; r < 6; ++r) {
+          const Index j = 6 * leg + r;
+          acc(r) = m.qdd[static_cast<std::size_t>(j)] + 2 * w * (c.qd(j) - qd(j)) + w * w * (c.q(j) - q(j));
+        }
+        const Eigen::Matrix<double, 6, 1> inertial = m.H[static_cast<std::size_t>(leg)] * acc;
+        for (int r = 0; r < 6; ++r) {
+          const Index j = 6 * leg + r;
+          const JointSpec& js = robot.joints[static_cast<std::size_t>(j)];
+          tau_want(j) += js.kp * (c.q(j) - q(j)) + js.kd * (c.qd(j) - qd(j)) + m.load[static_cast<std::size_t>(j)] + inertial(r);
+          tau_pd(j) += js.kp * (js.default_position + robot.action_scale * a(j) - q(j)) - js.kd * qd(j);
+        }
+      }
+      h.set_joint_command(c);
+      h.step();
+    }
+    for (Index i = 0; i < 12; ++i) {
+      INFO("joint " << i);
+      if (std::abs(a(i)) < 0.999 * robot.action_clip) CHECK(tau_pd(i) == doctest::Approx(tau_want(i)).epsilon(1e-9).scale(1.0));
+    }
+    // and they are not the torque labels at the same state
+    GaitExpertConfig tc = xc;
+    tc.label = ExpertLabel::Torque;
+    GaitExpert<KinematicHarness> y(tc);
+    y.reset(e.sim);
+    GaitExpert<KinematicHarness> z(xc);
+    z.reset(e.sim);
+    Vector<double> ay(12), az(12);
+    y.label(e.sim, robot, ay);
+    z.label(e.sim, robot, az);
+    CHECK((ay - az).cwiseAbs().maxCoeff() > 1e-3);
+  }
+}
+
+TEST_CASE("targets labels at bandwidth 20 walk the task") {
+  Episode e;
+  GaitExpertConfig xc;
+  xc.label = ExpertLabel::Targets;
+  xc.label_bandwidth = 20;
+  GaitExpert<KinematicHarness> x(xc);
+  x.reset(e.sim);
+  const double d = drive(e, x, 250, true);
+  MESSAGE("5 s on targets labels: " << d << " m");
+  CHECK(d > 1.5);
 }
 
 TEST_CASE("the expert's labels walk the task, the zero action stands") {
@@ -360,6 +433,18 @@ TEST_CASE("expert configs out of range are refused") {
   }
   x.gait.lift_wait = 0.25;
   CHECK(validate(x).ok());
+  for (const double w : {-1.0, 201.0, std::nan("")}) {
+    x.label_bandwidth = w;
+    CHECK_FALSE(validate(x).ok());
+  }
+  x.label_bandwidth = 20;
+  CHECK(validate(x).ok());
+  ExpertLabel l = ExpertLabel::Torque;
+  CHECK(expert_label_from_string("targets", l));
+  CHECK(l == ExpertLabel::Targets);
+  CHECK(std::string(to_string(l)) == "targets");
+  CHECK_FALSE(expert_label_from_string("pd", l));
+  CHECK(l == ExpertLabel::Targets);
   CHECK(std::string(to_string(ExpertReplan::Continue)) == "continue");
   CHECK(std::string(to_string(ExpertReplan::Restart)) == "restart");
   ExpertReplan r = ExpertReplan::Restart;

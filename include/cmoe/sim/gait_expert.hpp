@@ -34,6 +34,21 @@
 /// one foot to the other. `gait.lift_wait` (ScriptedGaitConfig) makes the phase wait for the
 /// robot's foot instead. reset() after every episode start.
 ///
+/// `label = ExpertLabel::Targets` asks the joints for the gait's targets instead of its torques:
+///
+///     a_i = mean_k [ q*_i(k) + (kd_i qd*_i(k) + f_i(k)) / kp_i - q0_i ] / action_scale
+///     f = g + H (qdd* + 2 w (qd* - qd) + w^2 (q* - q))
+///
+/// with q*, qd*, qdd* the joint targets, rates and accelerations the gait tracks at physics
+/// step k of the look-ahead, H its leg's joint-space inertia and g the legs' static load it
+/// feeds forward (detail::TrackingModel), and w = `label_bandwidth`. The held action then gives
+/// the PD torque kp (q* - q) + kd (qd* - qd) + f: the gait's targets tracked at the nominal
+/// gains with the gait's feed-forward and feedback of bandwidth w on top, where the torque
+/// labels carry the gait's own feedback at `tracking_bandwidth`, which turns a joint's error
+/// from its target into (tracking bandwidth)^2 H / kp of label. Measured (`cmoe_reward_probe
+/// --expert-label targets`, docs/results.md): with w = 0 the reactive gait's targets do not walk
+/// at the nominal gains; from w = 20 rad/s the labels walk as the torque labels do.
+///
 /// The labels jump from one policy step to the next: the computed torque corrects the legs
 /// towards the gait's plan at `tracking_bandwidth`, and the plan is not in a policy's
 /// observation. On the flat runway the default labels' variance is 0.47 (action units), of
@@ -61,6 +76,22 @@
 
 namespace cmoe {
 
+/// What a label asks the joints for (see the file comment): the torque the gait commands, or
+/// the joint targets it tracks, with its feed-forward.
+enum class ExpertLabel { Torque, Targets };
+
+inline const char* to_string(ExpertLabel l) { return l == ExpertLabel::Torque ? "torque" : "targets"; }
+
+inline bool expert_label_from_string(const std::string& s, ExpertLabel& out) noexcept {
+  for (ExpertLabel l : {ExpertLabel::Torque, ExpertLabel::Targets}) {
+    if (s == to_string(l)) {
+      out = l;
+      return true;
+    }
+  }
+  return false;
+}
+
 /// How the expert takes up a plan the robot has left (see the file comment).
 enum class ExpertReplan { Restart, Continue };
 
@@ -87,6 +118,11 @@ struct GaitExpertConfig {
   /// labels depend on the state alone; `replan`, `replan_distance` and `gait.lift_wait` then
   /// have nothing to act on).
   GaitKind gait_kind = GaitKind::Scripted;
+  /// The label: the held target whose PD torque averages the gait's torques (Torque), or the
+  /// gait's own joint targets, rates and feed-forward through the PD (Targets; see the file
+  /// comment).
+  ExpertLabel label = ExpertLabel::Torque;
+  double label_bandwidth = 0.0;  ///< Targets: w, the label's own feedback on the targets, on top of the PD's (rad/s)
 };
 
 inline Status validate(const GaitExpertConfig& c) {
@@ -97,6 +133,8 @@ inline Status validate(const GaitExpertConfig& c) {
     return make_error(ErrorCode::OutOfRange, "max_heading_error", "in (0, 3.2] rad", std::to_string(c.max_heading_error));
   if (!(c.label_smoothing >= 0 && c.label_smoothing <= 0.95))
     return make_error(ErrorCode::OutOfRange, "label_smoothing", "in [0, 0.95]", std::to_string(c.label_smoothing));
+  if (!(c.label_bandwidth >= 0 && c.label_bandwidth <= 200))
+    return make_error(ErrorCode::OutOfRange, "label_bandwidth", "in [0, 200] rad/s", std::to_string(c.label_bandwidth));
   return {};
 }
 
@@ -168,6 +206,21 @@ class GaitExpert {
       look_sim_.joint_velocities(qd_);
       for (Index i = 0; i < 12; ++i) {
         const JointSpec& j = robot.joints[static_cast<std::size_t>(i)];
+        if (c_.label == ExpertLabel::Targets) {
+          // the target, its rate and the feed-forward through the nominal PD (see the file comment)
+          const detail::TrackingModel& m = look_gait_.tracking_model();
+          const int leg = static_cast<int>(i / 6);
+          double ff = m.load[static_cast<std::size_t>(i)];
+          const double w = c_.label_bandwidth;
+          for (int c = 0; c < 6; ++c) {
+            const Index jc = 6 * leg + c;
+            const double acc = m.qdd[static_cast<std::size_t>(jc)] + 2 * w * (scratch_.qd(jc) - qd_(jc)) +
+                               w * w * (scratch_.q(jc) - q_(jc));
+            ff += m.H[static_cast<std::size_t>(leg)](i - 6 * leg, c) * acc;
+          }
+          action(i) += scratch_.q(i) + (j.kd * scratch_.qd(i) + ff) / j.kp - j.default_position;
+          continue;
+        }
         // the gait's own PD part too (zero for its torque commands)
         const double tau = scratch_.kp(i) * (scratch_.q(i) - q_(i)) + scratch_.kd(i) * (scratch_.qd(i) - qd_(i)) +
                            scratch_.tau_ff(i);

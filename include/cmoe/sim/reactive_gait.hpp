@@ -106,7 +106,7 @@ class ReactiveGait {
       const double w = std::abs(yl - yr) > 1e-3 ? std::clamp((s.p.y() - yr) / (yl - yr), 0.0, 1.0) : 0.5;
       shares = {{w, 1.0 - w}};
     }
-    detail::track_leg_targets(h, q, dt, c_.tracking_bandwidth, shares, cmd);
+    detail::track_leg_targets(h, q, dt, c_.tracking_bandwidth, shares, cmd, &model_);
   }
 
   /// Nothing to take up: the command is made from the state each step.
@@ -120,6 +120,8 @@ class ReactiveGait {
   const Reading& reading() const noexcept { return reading_; }
   /// The heading it walks along (world yaw, rad): the robot's at reset.
   double heading() const noexcept { return yaw_; }
+  /// The joint-space model the last command used (as ScriptedGait::tracking_model()).
+  const detail::TrackingModel& tracking_model() const noexcept { return model_; }
 
  private:
   struct State {
@@ -153,16 +155,13 @@ class ReactiveGait {
       s.f[static_cast<std::size_t>(k)] = to_heading(fc.position);
       s.contact[static_cast<std::size_t>(k)] = fc.contact;
     }
-    // the pelvis where the grounded legs put it over their pinned feet (the pose their joints
-    // give, without the tipping about the support) and its forward velocity as their joints
-    // move it (their rates through the legs' Jacobians, the feet held): what the joints do,
-    // without the jumps of a pose that passes from one leg to the other
+    // the pelvis where each grounded leg puts it over its pinned foot (the pose its joints
+    // give, without the tipping about the support) and its forward velocity as its joints move
+    // it (their rates through the leg's Jacobian, the foot held); decide() takes the stance
+    // leg's, and the pose and twist as they are where that leg is not pinned
     Eigen::Matrix<double, 12, 1> q, qd;
     h.joint_positions(q);
     h.joint_velocities(qd);
-    double sum = 0;
-    Eigen::Vector3d kin = Eigen::Vector3d::Zero();
-    int n = 0;
     for (int k = 0; k < 2; ++k) {
       Eigen::Vector3d pin_p;
       Eigen::Matrix3d pin_R;
@@ -175,12 +174,8 @@ class ReactiveGait {
       const Eigen::Matrix<double, 6, 6> J = foot_jacobian(L);
       s.leg_vx[kk] = -(Rk * (J.topRows<3>() * qd.segment<6>(6 * k))).x();
       s.pinned[kk] = true;
-      kin += s.leg_pelvis[kk];
-      sum += s.leg_vx[kk];
-      ++n;
     }
-    if (n > 0) s.p = kin / n;
-    s.vx = n > 0 ? sum / n : (s.R * h.base_twist().linear).x();
+    s.vx = (s.R * h.base_twist().linear).x();
     if (!std::isfinite(s.vx)) s.vx = 0;
     return s;
   }
@@ -360,6 +355,7 @@ class ReactiveGait {
   double cy_ = 1, sy_ = 0, yaw_ = 0;
   Eigen::Vector3d plan_ = Eigen::Vector3d::Zero();
   Reading reading_;
+  detail::TrackingModel model_;
 };
 
 }  // namespace cmoe
@@ -415,6 +411,9 @@ class WalkingGait {
     return kind_ == GaitKind::Scripted ? scripted_.planned_pelvis() : reactive_.planned_pelvis();
   }
   double heading() const noexcept { return kind_ == GaitKind::Scripted ? scripted_.heading() : reactive_.heading(); }
+  const detail::TrackingModel& tracking_model() const noexcept {
+    return kind_ == GaitKind::Scripted ? scripted_.tracking_model() : reactive_.tracking_model();
+  }
 
   /// The gait of each kind (only the one of kind() runs).
   const ScriptedGait& scripted() const noexcept { return scripted_; }

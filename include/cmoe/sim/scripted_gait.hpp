@@ -264,17 +264,27 @@ inline void solve_swing_leg(const RobotDescription& robot, const LegGeometry& g,
   if (short_by > 0) solve(pitch + short_by, sole_front * std::sin(short_by) + 0.03 * (1 - std::cos(short_by)));
 }
 
+// The joint-space model a tracking command used: each leg's inertia H, the legs' static load
+// (at their weight shares) and the targets' accelerations.
+struct TrackingModel {
+  std::array<Eigen::Matrix<double, 6, 6>, 2> H{};
+  std::array<double, 12> load{}, qdd{};
+};
+
 // Tracks joint targets q (at t - dt, t, t + dt; rates and accelerations by central
 // differences) by computed torque: each joint's error decays as a critically damped
 // second-order system of bandwidth w, with the simulator's own joint-space model (H q'' +
 // load, the legs' weight shares `shares` where it takes them) as feed-forward, sent as torque
-// with the PD gains off.
+// with the PD gains off. `model`, when given, receives the model and the targets'
+// accelerations the command used.
 template <class Sim>
 void track_leg_targets(const Sim& h, const std::array<std::array<double, 12>, 3>& q, double dt, double w,
-                       const std::array<double, 2>& shares, JointCommand& cmd) {
+                       const std::array<double, 2>& shares, JointCommand& cmd, TrackingModel* model = nullptr) {
   const RobotDescription& r = h.robot();
-  std::array<Eigen::Matrix<double, 6, 6>, 2> H;
-  std::array<double, 12> load{};
+  TrackingModel local;
+  TrackingModel& m = model != nullptr ? *model : local;
+  std::array<Eigen::Matrix<double, 6, 6>, 2>& H = m.H;
+  std::array<double, 12>& load = m.load;
   if constexpr (has_support_model<Sim>::value) {
     h.joint_space_model(H, load, shares);
   } else {
@@ -292,6 +302,7 @@ void track_leg_targets(const Sim& h, const std::array<std::array<double, 12>, 3>
       const double qt = std::clamp(q[1][j], js.lower, js.upper);
       const double qdt = std::clamp((q[2][j] - q[0][j]) / (2 * dt), -js.velocity_limit, js.velocity_limit);
       const double qddt = std::clamp((q[2][j] - 2 * q[1][j] + q[0][j]) / (dt * dt), -400.0, 400.0);
+      m.qdd[j] = qddt;
       acc(i) = qddt + 2 * w * (qdt - qdm(static_cast<Index>(j))) + w * w * (qt - qm(static_cast<Index>(j)));
       cmd.q(static_cast<Index>(j)) = qt;
       cmd.qd(static_cast<Index>(j)) = qdt;
@@ -434,6 +445,9 @@ class ScriptedGait {
   Index unlifted_landings() const noexcept { return unlifted_; }
   /// The heading it walks along (world yaw, rad): the robot's at reset.
   double heading() const noexcept { return yaw_; }
+  /// The joint-space model the last command tracked its targets with (the legs' inertias, their
+  /// static load at their support shares, the targets' accelerations; the harness's joint order).
+  const detail::TrackingModel& tracking_model() const noexcept { return model_; }
 
  private:
   enum class Phase { Double, Single };
@@ -771,8 +785,8 @@ class ScriptedGait {
 
   // PD on the targets with the harness's model as feed-forward (see the file comment)
   template <class Sim>
-  void track(const Sim& h, const std::array<std::array<double, 12>, 3>& q, double dt, JointCommand& cmd) const {
-    detail::track_leg_targets(h, q, dt, c_.tracking_bandwidth, support_shares(), cmd);
+  void track(const Sim& h, const std::array<std::array<double, 12>, 3>& q, double dt, JointCommand& cmd) {
+    detail::track_leg_targets(h, q, dt, c_.tracking_bandwidth, support_shares(), cmd, &model_);
   }
 
   static constexpr double kSettle = 0.6;         ///< s to lower the pelvis at the start
@@ -806,6 +820,7 @@ class ScriptedGait {
   double z_start_ = 0, dz_ = 0;  ///< the pelvis height at reset; the height blended into a phase
   Eigen::Vector3d drift_ = Eigen::Vector3d::Zero();  ///< replan(): the lateral and height shift (heading frame)
   double drift_at_ = 0;                              ///< and when it was made (elapsed time)
+  detail::TrackingModel model_;                      ///< the model the last command used
 };
 
 }  // namespace cmoe
