@@ -206,10 +206,16 @@ if(TARGET cmoe_reward_probe)
   add_test(NAME tool_cmoe_reward_probe_targets
            COMMAND cmoe_reward_probe --episodes 1 --steps 5 --disturbances off --expert-label targets --expert-label-bandwidth 20)
   set_tests_properties(tool_cmoe_reward_probe_targets PROPERTIES PASS_REGULAR_EXPRESSION "expert_noise .*\n\\(the scripted expert, targets labels, took up")
+  # the falls per row, and the episodes from the default pose
+  add_test(NAME tool_cmoe_reward_probe_start_pose
+           COMMAND cmoe_reward_probe --episodes 2 --steps 10 --disturbances off --start-pose nominal)
+  set_tests_properties(tool_cmoe_reward_probe_start_pose PROPERTIES
+                       PASS_REGULAR_EXPRESSION "falls: body contact/tilt/gap\nzero +[0-9.]+ [^\n]* m/s +[0-2]/[0-2]/[0-2]\n")
+  add_test(NAME tool_cmoe_reward_probe_bad_start_pose COMMAND cmoe_reward_probe --episodes 1 --steps 5 --start-pose crouched)
   add_test(NAME tool_cmoe_reward_probe_bad_label COMMAND cmoe_reward_probe --episodes 1 --steps 5 --expert-label pd)
   add_test(NAME tool_cmoe_reward_probe_bad_label_bandwidth COMMAND cmoe_reward_probe --episodes 1 --steps 5 --expert-label targets --expert-label-bandwidth 500)
   set_tests_properties(tool_cmoe_reward_probe_bad_kind tool_cmoe_reward_probe_bad_label tool_cmoe_reward_probe_bad_label_bandwidth
-                       PROPERTIES WILL_FAIL TRUE)
+                       tool_cmoe_reward_probe_bad_start_pose PROPERTIES WILL_FAIL TRUE)
   add_test(NAME tool_cmoe_reward_probe_smoothing
            COMMAND cmoe_reward_probe --episodes 1 --steps 5 --disturbances off --expert-smoothing 0.3 --expert-gait tracking_bandwidth=25)
   set_tests_properties(tool_cmoe_reward_probe_smoothing PROPERTIES PASS_REGULAR_EXPRESSION "label smoothing 0.30, tracking bandwidth 25.0 rad/s")
@@ -338,6 +344,7 @@ if(TARGET cmoe_train)
   add_test(NAME tool_cmoe_train_bad_expert_iterations COMMAND cmoe_train --imitation 1 --expert-iterations 0 --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_replan COMMAND cmoe_train --imitation 1 --expert-replan resume --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_expert_kind COMMAND cmoe_train --imitation 1 --expert-kind clocked --out ${_train}/d)
+  add_test(NAME tool_cmoe_train_bad_start_pose COMMAND cmoe_train --start-pose crouched --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_expert_label COMMAND cmoe_train --imitation 1 --expert-label pd --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_label_bandwidth COMMAND cmoe_train --imitation 1 --expert-label targets --expert-label-bandwidth 500 --out ${_train}/d)
   add_test(NAME tool_cmoe_train_bad_hold COMMAND cmoe_train --imitation 1 --imitation-iterations 5 --imitation-hold 5 --out ${_train}/d)
@@ -358,7 +365,7 @@ if(TARGET cmoe_train)
                        tool_cmoe_train_bad_expert_smoothing tool_cmoe_train_replay_steps_without_buffer
                        tool_cmoe_train_replay_without_imitation tool_cmoe_train_bad_replay
                        tool_cmoe_train_bad_replan tool_cmoe_train_bad_expert_kind tool_cmoe_train_bad_expert_label
-                       tool_cmoe_train_bad_label_bandwidth tool_cmoe_train_bad_hold tool_cmoe_train_bad_lift_wait
+                       tool_cmoe_train_bad_label_bandwidth tool_cmoe_train_bad_start_pose tool_cmoe_train_bad_hold tool_cmoe_train_bad_lift_wait
                        tool_cmoe_train_bad_harness_name tool_cmoe_train_bad_harness_value PROPERTIES WILL_FAIL TRUE)
   # imitation of the scripted gait: the log's weight holds for --imitation-hold iterations, then
   # falls to 0 at --imitation-iterations (2, 2, then 1 half-way from 1 to 3; the expert mixed
@@ -374,11 +381,14 @@ if(TARGET cmoe_train)
   # the reactive gait as the expert with targets labels, named in the run's metadata
   add_test(NAME tool_cmoe_train_reactive_expert
            COMMAND cmoe_train --iterations 1 --envs 4 --steps 4 --imitation 1 --expert-share 1 --expert-kind reactive
-                   --expert-label targets --expert-label-bandwidth 20 --disturbances off --out ${_train}/g)
+                   --expert-label targets --expert-label-bandwidth 20 --disturbances off --start-pose nominal --out ${_train}/g)
   set_tests_properties(tool_cmoe_train_reactive_expert PROPERTIES FIXTURES_SETUP train_g)
   add_test(NAME tool_cmoe_train_reactive_expert_metadata COMMAND cmoe_inspect ${_train}/g/model.cmoe)
   set_tests_properties(tool_cmoe_train_reactive_expert_metadata PROPERTIES FIXTURES_REQUIRED train_g
                        PASS_REGULAR_EXPRESSION "\"expert_kind\": *\"reactive\",[^}]*\"expert_label\": *\"targets\",[^}]*\"expert_label_bandwidth\": *20")
+  add_test(NAME tool_cmoe_train_start_pose_metadata COMMAND cmoe_inspect ${_train}/g/model.cmoe)
+  set_tests_properties(tool_cmoe_train_start_pose_metadata PROPERTIES FIXTURES_REQUIRED train_g
+                       PASS_REGULAR_EXPRESSION "\"start_pose\": *\"nominal\"")
   add_test(NAME tool_cmoe_train_imitation_log COMMAND ${CMAKE_COMMAND} -E cat ${_train}/f/log.csv)
   set_tests_properties(tool_cmoe_train_imitation PROPERTIES FIXTURES_SETUP train_f)
   set_tests_properties(tool_cmoe_train_imitation_log PROPERTIES FIXTURES_REQUIRED train_f

@@ -16,15 +16,18 @@
 //                --policy-mix F (F label + (1 - F) mean; 0 by default: the model drives), the
 //                expert labelling the states it visits (DAgger's rollout); its row also gives
 //                mse(mean, label) over the steps
-// Per controller: the mean episode length, the reward per step, the worst single step and the
-// forward speed, then each reward term's mean per step.
+// Per controller: the mean episode length, the reward per step, the worst single step, the
+// forward speed and how many episodes ended in a fall (by a body contact, a tilt, a fall into a
+// gap; the rest ran to the time limit), then each reward term's mean per step.
+// --start-pose nominal starts the episodes from the default joint angles instead of the
+// authors' q0 x U(0.5, 1.5) (cmoe_train's flag of the same name).
 //
 //   cmoe_reward_probe [--episodes N] [--steps T] [--std S] [--seed S] [--terrain flat|...]
 //                     [--difficulty D] [--disturbances on|off] [--expert-replan restart|continue]
 //                     [--expert-lift-wait F] [--expert-gait NAME=VALUE]... [--expert-smoothing S]
 //                     [--dump-labels FILE] [--policy MODEL] [--policy-mix F]
 //                     [--expert-kind scripted|reactive] [--expert-label torque|targets]
-//                     [--expert-label-bandwidth W] [--dump-noisy]
+//                     [--expert-label-bandwidth W] [--dump-noisy] [--start-pose randomised|nominal]
 //
 // --disturbances off leaves out the random forces on the base and the pushes, and
 // --expert-replan sets how the expert takes up a plan the robot has left and --expert-lift-wait
@@ -65,6 +68,7 @@ namespace {
 struct Probe {
   double steps = 0, episodes = 0, reward = 0, worst = 1e300, vx = 0;
   std::array<double, cmoe::kRewardTermCount> terms{};
+  std::array<cmoe::Index, 3> falls{};  ///< episodes ended by a body contact, a tilt, a fall into a gap
 };
 
 int usage() {
@@ -73,7 +77,8 @@ int usage() {
                "         [--disturbances on|off] [--expert-replan restart|continue] [--expert-lift-wait F]\n"
                "         [--expert-gait NAME=VALUE]... [--expert-smoothing S] [--dump-labels FILE]\n"
                "         [--policy MODEL] [--policy-mix F] [--expert-kind scripted|reactive]\n"
-               "         [--expert-label torque|targets] [--expert-label-bandwidth W] [--dump-noisy]\n");
+               "         [--expert-label torque|targets] [--expert-label-bandwidth W] [--dump-noisy]\n"
+               "         [--start-pose randomised|nominal]\n");
   return 2;
 }
 
@@ -85,7 +90,7 @@ int main(int argc, char** argv) {
          policy_mix = 0, label_bw = 0;
   ScriptedGaitConfig gait_config = terrain_aware_gait();
   std::string terrain_name = "flat", disturbances = "on", expert_replan = "restart", dump_path, policy_path, expert_kind = "scripted",
-              expert_label = "torque";
+              expert_label = "torque", start_pose = "randomised";
   ExpertLabel label = ExpertLabel::Torque;
   bool dump_noisy = false;
   ExpertReplan replan = ExpertReplan::Restart;
@@ -107,6 +112,7 @@ int main(int argc, char** argv) {
     else if (a == "--expert-smoothing" && number(smoothing)) {}
     else if (a == "--dump-labels" && i + 1 < argc) dump_path = argv[++i];
     else if (a == "--dump-noisy") dump_noisy = true;
+    else if (a == "--start-pose" && i + 1 < argc) start_pose = argv[++i];
     else if (a == "--policy" && i + 1 < argc) policy_path = argv[++i];
     else if (a == "--policy-mix" && number(policy_mix)) {}
     else if (a == "--expert-gait" && i + 1 < argc) {
@@ -133,11 +139,12 @@ int main(int argc, char** argv) {
   }
   if (!(episodes >= 1 && episodes <= 1e6 && max_steps >= 1 && max_steps <= 1e6 && std_dev >= 0 && std_dev <= 10 &&
         difficulty >= 0 && difficulty <= 1 && seed >= 0 && policy_mix >= 0 && policy_mix <= 1) ||
-      (disturbances != "on" && disturbances != "off") || !expert_replan_from_string(expert_replan, replan) ||
+      (disturbances != "on" && disturbances != "off") || (start_pose != "randomised" && start_pose != "nominal") || !expert_replan_from_string(expert_replan, replan) ||
       !gait_kind_from_string(expert_kind, kind) || !expert_label_from_string(expert_label, label)) {
     std::fprintf(stderr, "--episodes, --steps: >= 1; --std in [0, 10]; --difficulty in [0, 1]; --seed >= 0;"
                          " --policy-mix in [0, 1]; --disturbances: on or off; --expert-replan: restart or continue;"
-                         " --expert-kind: scripted or reactive; --expert-label: torque or targets\n");
+                         " --expert-kind: scripted or reactive; --expert-label: torque or targets;"
+                         " --start-pose: randomised or nominal\n");
     return 2;
   }
   GaitExpertConfig xc;
@@ -160,6 +167,7 @@ int main(int argc, char** argv) {
   const RobotDescription robot = g1_description();
   TaskConfig tc;
   if (disturbances == "off") tc.randomization.disable_disturbances();
+  if (start_pose == "nominal") tc.randomization.initial_q_scale_min = tc.randomization.initial_q_scale_max = 1.0;
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> dump(nullptr, &std::fclose);
   if (!dump_path.empty()) {
     dump.reset(std::fopen(dump_path.c_str(), "wb"));
@@ -171,7 +179,8 @@ int main(int argc, char** argv) {
   }
   std::printf("# the training task on a %s runway (difficulty %.2f), %g episodes of at most %g steps%s\n",
               terrain_name.c_str(), difficulty, episodes, max_steps, disturbances == "off" ? ", no disturbances" : "");
-  std::printf("%-12s %9s %12s %12s %9s\n", "controller", "length", "reward/step", "worst step", "speed");
+  std::printf("%-12s %9s %12s %12s %9s   %s\n", "controller", "length", "reward/step", "worst step", "speed",
+              "falls: body contact/tilt/gap");
   const char* names[] = {"zero", "noise", "aware", "aware_pd", "expert", "expert_noise", "policy"};
   std::array<Probe, 7> probes{};
   std::array<Index, 7> replans{};
@@ -267,13 +276,19 @@ int main(int argc, char** argv) {
         p.worst = std::min(p.worst, o.reward);
         p.vx += sim.base_twist().linear.x();
         for (int k = 0; k < kRewardTermCount; ++k) p.terms[static_cast<std::size_t>(k)] += task.last_reward().terms[static_cast<std::size_t>(k)];
-        if (o.terminated || o.truncated) break;
+        if (o.terminated || o.truncated) {
+          if (o.end == EpisodeEnd::IllegalContact) p.falls[0] += 1;
+          if (o.end == EpisodeEnd::Tilt) p.falls[1] += 1;
+          if (o.end == EpisodeEnd::FellIntoGap) p.falls[2] += 1;
+          break;
+        }
       }
       p.episodes += 1;
     }
     replans[static_cast<std::size_t>(mode)] = expert.replans();
-    std::printf("%-12s %9.1f %12.5f %12.4f %7.3f m/s\n", names[mode], p.steps / p.episodes, p.reward / p.steps, p.worst,
-                p.vx / p.steps);
+    std::printf("%-12s %9.1f %12.5f %12.4f %7.3f m/s   %ld/%ld/%ld\n", names[mode], p.steps / p.episodes, p.reward / p.steps,
+                p.worst, p.vx / p.steps, static_cast<long>(p.falls[0]), static_cast<long>(p.falls[1]),
+                static_cast<long>(p.falls[2]));
   }
   std::printf("(the %s expert, %s labels, took up its plan again %ld and %ld times in %g episodes, without and with"
               " the noise: %s; label smoothing %.2f, tracking bandwidth %.1f rad/s)\n",

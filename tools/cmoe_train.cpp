@@ -13,6 +13,7 @@
 //              [--imitation COEF] [--imitation-iterations K] [--imitation-hold H] [--expert-share F]
 //              [--commands mixed|forward] [--expert-mix environments|actions] [--expert-iterations K]
 //              [--expert-replan continue|restart] [--expert-lift-wait F] [--disturbances on|off]
+//              [--start-pose randomised|nominal]
 //              [--expert-kind scripted|reactive]
 //              [--harness NAME=VALUE]... [--expert-gait NAME=VALUE]... [--expert-observed executed|policy]
 //              [--expert-smoothing S] [--imitation-replay N] [--imitation-replay-steps K]
@@ -47,6 +48,10 @@
 // ahead matches. --disturbances off trains without the random forces on the base and the
 // pushes (the rest of the randomisation stays): the scripted gait has no balance feedback, and
 // under them its labels topple the robot (docs/results.md); the benchmark runs without them.
+// --start-pose nominal starts every episode from the default joint angles instead of the
+// authors' q0 x U(0.5, 1.5) (RandomizationConfig::initial_q_scale_min/max): from some of those
+// poses the robot tips over backwards within the first second whatever the gaits do
+// (docs/results.md); the benchmark starts from the default pose.
 // --harness NAME=VALUE sets a parameter of the harness the environments run (as cmoe_benchmark's
 // flag of the same name; recorded in the metadata), e.g. joint_compliance=0: the harness
 // before it closed the double-support chain in the joints, on which feet on the ground slide
@@ -115,6 +120,7 @@ int usage() {
                "         [--imitation COEF] [--imitation-iterations K] [--imitation-hold H] [--expert-share F]\n"
                "         [--commands mixed|forward] [--expert-mix environments|actions] [--expert-iterations K]\n"
                "         [--expert-replan continue|restart] [--expert-lift-wait F] [--disturbances on|off]\n"
+               "         [--start-pose randomised|nominal]\n"
                "         [--expert-kind scripted|reactive] [--expert-label torque|targets] [--expert-label-bandwidth W]\n"
                "         [--harness NAME=VALUE]... [--expert-gait NAME=VALUE]... [--expert-observed executed|policy]\n"
                "         [--expert-smoothing S] [--imitation-replay N] [--imitation-replay-steps K]\n");
@@ -170,7 +176,8 @@ std::string duration(double s) {
 
 int main(int argc, char** argv) {
   std::string variant_name = "cmoe", size = "small", out = "train", resume;
-  std::string schedule = "adaptive", latent, positive, commands = "mixed", disturbances = "on", expert_mix = "environments";
+  std::string schedule = "adaptive", latent, positive, commands = "mixed", disturbances = "on", expert_mix = "environments",
+              start_pose = "randomised";
   std::string expert_replan = "restart", expert_observed = "executed", expert_kind = "scripted", expert_label = "torque";
   cmoe::ExpertReplan replan = cmoe::ExpertReplan::Restart;
   cmoe::GaitKind gait_kind = cmoe::GaitKind::Scripted;
@@ -233,6 +240,7 @@ int main(int argc, char** argv) {
     else if (a == "--lr-schedule" && i + 1 < argc) schedule = argv[++i];
     else if (a == "--commands" && i + 1 < argc) commands = argv[++i];
     else if (a == "--disturbances" && i + 1 < argc) disturbances = argv[++i];
+    else if (a == "--start-pose" && i + 1 < argc) start_pose = argv[++i];
     else if (a == "--imitation" && number(imitation)) {}
     else if (a == "--expert-share" && number(expert_share)) {}
     else if (a == "--expert-mix" && i + 1 < argc) expert_mix = argv[++i];
@@ -309,9 +317,9 @@ int main(int argc, char** argv) {
       !(expert_share >= 0 && expert_share <= 1) || (expert_share > 0 && !(imitation > 0)) ||
       (expert_mix != "environments" && expert_mix != "actions") || !cmoe::expert_replan_from_string(expert_replan, replan) ||
       !cmoe::gait_kind_from_string(expert_kind, gait_kind) || !cmoe::expert_label_from_string(expert_label, label_kind) || (commands != "mixed" && commands != "forward") || (expert_observed != "executed" && expert_observed != "policy") ||
-      (disturbances != "on" && disturbances != "off")) {
+      (disturbances != "on" && disturbances != "off") || (start_pose != "randomised" && start_pose != "nominal")) {
     std::fprintf(stderr, "--imitation: in [0, 1e6]; --imitation-iterations, --expert-iterations: at least 1; --imitation-hold: in [0, --imitation-iterations); --expert-share: in [0, 1],"
-                         " with --imitation; --expert-mix: environments or actions; --expert-replan: continue or restart; --expert-kind: scripted or reactive; --expert-label: torque or targets; --expert-observed: executed or policy; --commands: mixed or forward; --disturbances: on or off\n");
+                         " with --imitation; --expert-mix: environments or actions; --expert-replan: continue or restart; --expert-kind: scripted or reactive; --expert-label: torque or targets; --expert-observed: executed or policy; --commands: mixed or forward; --disturbances: on or off; --start-pose: randomised or nominal\n");
     return 2;
   }
   const bool only_positive = positive == "on";
@@ -344,6 +352,7 @@ int main(int argc, char** argv) {
   ec.task.rewards.only_positive = only_positive;
   if (commands == "forward") ec.task.commands.easy_fraction = 0.0;
   if (disturbances == "off") ec.task.randomization.disable_disturbances();
+  if (start_pose == "nominal") ec.task.randomization.initial_q_scale_min = ec.task.randomization.initial_q_scale_max = 1.0;
   ec.expert = imitation > 0;
   ec.expert_config.replan = replan;
   ec.expert_config.gait_kind = gait_kind;
@@ -416,7 +425,8 @@ int main(int argc, char** argv) {
                {"expert_observed", cmoe::to_string(observed)}, {"expert_label_smoothing", label_smoothing},
                {"imitation_replay", pc.imitation_replay}, {"imitation_replay_steps", pc.imitation_replay_steps},
                {"harness", harness_overrides},
-               {"commands", commands}, {"disturbances", disturbances}};
+               {"commands", commands}, {"disturbances", disturbances},
+               {"start_pose", start_pose}};
   if (!resume.empty()) {
     if (cmoe::Status s = cmoe::io::restore_checkpoint(resume, runner.value().ppo(), state); !s) {
       std::fprintf(stderr, "%s\n", s.message().c_str());
