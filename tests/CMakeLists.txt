@@ -232,6 +232,15 @@ if(TARGET cmoe_reward_probe)
            COMMAND ${CMAKE_COMMAND} -E compare_files ${CMOE_TEST_TMP_DIR}/labels.bin ${CMOE_TEST_TMP_DIR}/labels_noisy.bin)
   set_tests_properties(tool_cmoe_reward_probe_dump_noisy_differs PROPERTIES FIXTURES_REQUIRED "labels_dump;labels_noisy_dump"
                        WILL_FAIL TRUE)
+  # --dump-hidden: the harness's state the observation does not carry, after the observation
+  add_test(NAME tool_cmoe_reward_probe_dump_hidden
+           COMMAND cmoe_reward_probe --episodes 3 --steps 30 --disturbances off --obs-noise off --dump-hidden
+                   --dump-labels ${CMOE_TEST_TMP_DIR}/labels_hidden.bin)
+  set_tests_properties(tool_cmoe_reward_probe_dump_hidden PROPERTIES FIXTURES_SETUP labels_hidden_dump
+                       PASS_REGULAR_EXPRESSION "no disturbances, no observation noise")
+  add_test(NAME tool_cmoe_reward_probe_hidden_needs_dump COMMAND cmoe_reward_probe --episodes 1 --steps 5 --dump-hidden)
+  add_test(NAME tool_cmoe_reward_probe_bad_obs_noise COMMAND cmoe_reward_probe --episodes 1 --steps 5 --obs-noise maybe)
+  set_tests_properties(tool_cmoe_reward_probe_hidden_needs_dump tool_cmoe_reward_probe_bad_obs_noise PROPERTIES WILL_FAIL TRUE)
   # the policy row: with --policy-mix 1 it executes the labels, so it visits the expert row's
   # states and dumps the same records, byte for byte; with 0 the model drives
   set(_probe_policy ${PROJECT_SOURCE_DIR}/models/cmoe_small_harness.cmoe)
@@ -256,6 +265,11 @@ if(TARGET cmoe_reward_probe)
              COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/fit_labels.py ${CMOE_TEST_TMP_DIR}/labels.bin --epochs 1)
     set_tests_properties(tool_fit_labels PROPERTIES FIXTURES_REQUIRED labels_dump SKIP_RETURN_CODE 77
                          PASS_REGULAR_EXPRESSION "[0-9]+ steps of 3 episodes.*white part.*the newest frame.*held out.*the whole observation \\(527\\)")
+    add_test(NAME tool_fit_labels_hidden
+             COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/fit_labels.py ${CMOE_TEST_TMP_DIR}/labels_hidden.bin
+                     --epochs 1 --inputs full,hidden)
+    set_tests_properties(tool_fit_labels_hidden PROPERTIES FIXTURES_REQUIRED labels_hidden_dump SKIP_RETURN_CODE 77
+                         PASS_REGULAR_EXPRESSION "the whole observation \\(527\\).*the whole observation and the hidden state \\(533\\)")
     add_test(NAME tool_fit_labels_check COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/fit_labels.py --check)
     set_tests_properties(tool_fit_labels_check PROPERTIES PASS_REGULAR_EXPRESSION ": ok")
     add_test(NAME tool_fit_labels_not_a_dump

@@ -28,6 +28,7 @@
 //                     [--dump-labels FILE] [--policy MODEL] [--policy-mix F]
 //                     [--expert-kind scripted|reactive] [--expert-label torque|targets]
 //                     [--expert-label-bandwidth W] [--dump-noisy] [--start-pose randomised|nominal]
+//                     [--obs-noise on|off] [--dump-hidden]
 //
 // --disturbances off leaves out the random forces on the base and the pushes, and
 // --expert-replan sets how the expert takes up a plan the robot has left and --expert-lift-wait
@@ -44,6 +45,11 @@
 // `policy` row's instead (the states the model visits, labelled); with --dump-noisy, the
 // `expert_noise` row's (the states of the labels with noise of std --std on them, labelled
 // clean: demonstrations with noise injected, which reach states off the expert's own walk).
+// --dump-hidden adds to every record, after the observation, the harness's state the
+// observation does not carry (the feet's contacts, double support, the stance foot, the
+// tipping displacement in world x and y): the header is then "CMOELBL2" and three int32
+// (observation size, action count, hidden count 6). --obs-noise off leaves out the
+// observation noise (TaskConfig::obs_noise), to tell its part in what a policy cannot learn.
 
 #include "cmoe/sim/benchmark.hpp"
 #include "cmoe/sim/gait_expert.hpp"
@@ -78,7 +84,7 @@ int usage() {
                "         [--expert-gait NAME=VALUE]... [--expert-smoothing S] [--dump-labels FILE]\n"
                "         [--policy MODEL] [--policy-mix F] [--expert-kind scripted|reactive]\n"
                "         [--expert-label torque|targets] [--expert-label-bandwidth W] [--dump-noisy]\n"
-               "         [--start-pose randomised|nominal]\n");
+               "         [--start-pose randomised|nominal] [--obs-noise on|off] [--dump-hidden]\n");
   return 2;
 }
 
@@ -90,9 +96,9 @@ int main(int argc, char** argv) {
          policy_mix = 0, label_bw = 0;
   ScriptedGaitConfig gait_config = terrain_aware_gait();
   std::string terrain_name = "flat", disturbances = "on", expert_replan = "restart", dump_path, policy_path, expert_kind = "scripted",
-              expert_label = "torque", start_pose = "randomised";
+              expert_label = "torque", start_pose = "randomised", obs_noise = "on";
   ExpertLabel label = ExpertLabel::Torque;
-  bool dump_noisy = false;
+  bool dump_noisy = false, dump_hidden = false;
   ExpertReplan replan = ExpertReplan::Restart;
   GaitKind kind = GaitKind::Scripted;
   for (int i = 1; i < argc; ++i) {
@@ -112,6 +118,8 @@ int main(int argc, char** argv) {
     else if (a == "--expert-smoothing" && number(smoothing)) {}
     else if (a == "--dump-labels" && i + 1 < argc) dump_path = argv[++i];
     else if (a == "--dump-noisy") dump_noisy = true;
+    else if (a == "--dump-hidden") dump_hidden = true;
+    else if (a == "--obs-noise" && i + 1 < argc) obs_noise = argv[++i];
     else if (a == "--start-pose" && i + 1 < argc) start_pose = argv[++i];
     else if (a == "--policy" && i + 1 < argc) policy_path = argv[++i];
     else if (a == "--policy-mix" && number(policy_mix)) {}
@@ -139,12 +147,14 @@ int main(int argc, char** argv) {
   }
   if (!(episodes >= 1 && episodes <= 1e6 && max_steps >= 1 && max_steps <= 1e6 && std_dev >= 0 && std_dev <= 10 &&
         difficulty >= 0 && difficulty <= 1 && seed >= 0 && policy_mix >= 0 && policy_mix <= 1) ||
-      (disturbances != "on" && disturbances != "off") || (start_pose != "randomised" && start_pose != "nominal") || !expert_replan_from_string(expert_replan, replan) ||
+      (disturbances != "on" && disturbances != "off") || (start_pose != "randomised" && start_pose != "nominal") ||
+      (obs_noise != "on" && obs_noise != "off") || (dump_hidden && dump_path.empty()) || !expert_replan_from_string(expert_replan, replan) ||
       !gait_kind_from_string(expert_kind, kind) || !expert_label_from_string(expert_label, label)) {
     std::fprintf(stderr, "--episodes, --steps: >= 1; --std in [0, 10]; --difficulty in [0, 1]; --seed >= 0;"
                          " --policy-mix in [0, 1]; --disturbances: on or off; --expert-replan: restart or continue;"
                          " --expert-kind: scripted or reactive; --expert-label: torque or targets;"
-                         " --start-pose: randomised or nominal\n");
+                         " --start-pose: randomised or nominal; --obs-noise: on or off; --dump-hidden: with"
+                         " --dump-labels\n");
     return 2;
   }
   GaitExpertConfig xc;
@@ -168,17 +178,22 @@ int main(int argc, char** argv) {
   TaskConfig tc;
   if (disturbances == "off") tc.randomization.disable_disturbances();
   if (start_pose == "nominal") tc.randomization.initial_q_scale_min = tc.randomization.initial_q_scale_max = 1.0;
+  tc.obs_noise.enabled = obs_noise == "on";
+  const int n_hidden = dump_hidden ? 6 : 0;
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> dump(nullptr, &std::fclose);
   if (!dump_path.empty()) {
     dump.reset(std::fopen(dump_path.c_str(), "wb"));
-    const std::int32_t sizes[2] = {static_cast<std::int32_t>(make_observation_layout(tc.obs).actor_size), 12};
-    if (!dump || std::fwrite("CMOELBL1", 1, 8, dump.get()) != 8 || std::fwrite(sizes, sizeof sizes, 1, dump.get()) != 1) {
+    const std::int32_t sizes[3] = {static_cast<std::int32_t>(make_observation_layout(tc.obs).actor_size), 12, n_hidden};
+    const std::size_t n_sizes = dump_hidden ? 3 : 2;
+    if (!dump || std::fwrite(dump_hidden ? "CMOELBL2" : "CMOELBL1", 1, 8, dump.get()) != 8 ||
+        std::fwrite(sizes, sizeof(std::int32_t), n_sizes, dump.get()) != n_sizes) {
       std::fprintf(stderr, "--dump-labels: cannot write %s\n", dump_path.c_str());
       return 1;
     }
   }
-  std::printf("# the training task on a %s runway (difficulty %.2f), %g episodes of at most %g steps%s\n",
-              terrain_name.c_str(), difficulty, episodes, max_steps, disturbances == "off" ? ", no disturbances" : "");
+  std::printf("# the training task on a %s runway (difficulty %.2f), %g episodes of at most %g steps%s%s\n",
+              terrain_name.c_str(), difficulty, episodes, max_steps, disturbances == "off" ? ", no disturbances" : "",
+              obs_noise == "off" ? ", no observation noise" : "");
   std::printf("%-12s %9s %12s %12s %9s   %s\n", "controller", "length", "reward/step", "worst step", "speed",
               "falls: body contact/tilt/gap");
   const char* names[] = {"zero", "noise", "aware", "aware_pd", "expert", "expert_noise", "policy"};
@@ -201,7 +216,7 @@ int main(int argc, char** argv) {
     Vector<double> a = Vector<double>::Zero(12), q(12), qd(12);
     JointCommand held = JointCommand::zeros(12);
     GaitExpert<KinematicHarness> expert(xc);
-    Vector<float> obs(task.layout().actor_size), record(task.layout().actor_size + 13);
+    Vector<float> obs(task.layout().actor_size), record(task.layout().actor_size + n_hidden + 13), hidden(n_hidden);
     const BatchController policy = mode == 6 ? model_controller(model, 1) : BatchController{};
     Matrix<float> obs_batch(task.layout().actor_size, 1), mean;
     for (int e = 0; e < static_cast<int>(episodes); ++e) {
@@ -228,7 +243,16 @@ int main(int argc, char** argv) {
           expert.label(sim, robot, a, &task.state().action);
           if ((mode == dump_mode && dump) || mode == 6) task.actor_observation(obs);
           if (mode == dump_mode && dump) {
-            record << obs, a.cast<float>(), static_cast<float>(e);
+            if (dump_hidden) {
+              // the harness's state the observation does not carry: the feet's contacts, the
+              // support (double, the stance foot), the tipping displacement (world xy, m)
+              hidden << static_cast<float>(sim.foot(0).contact), static_cast<float>(sim.foot(1).contact),
+                  static_cast<float>(sim.double_support()), static_cast<float>(sim.stance_foot()),
+                  static_cast<float>(sim.tip_displacement().x()), static_cast<float>(sim.tip_displacement().y());
+              record << obs, hidden, a.cast<float>(), static_cast<float>(e);
+            } else {
+              record << obs, a.cast<float>(), static_cast<float>(e);
+            }
             if (std::fwrite(record.data(), sizeof(float), static_cast<std::size_t>(record.size()), dump.get()) !=
                 static_cast<std::size_t>(record.size())) {
               std::fprintf(stderr, "--dump-labels: cannot write %s\n", dump_path.c_str());

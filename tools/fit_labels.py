@@ -11,10 +11,12 @@ observations and labels, one record per policy step) and reports:
     difference) / 6 bounds the part that moves independently from one step to the next;
   - the validation error of MLPs fitted to the labels from (a) the newest frame and the
     heights (what the CMoE actor reads directly, besides its estimators' latents) and (b) the
-    whole observation (the ten frames of history and the heights). Episodes are split, the
-    last fifth of them held out.
+    whole observation (the ten frames of history and the heights), and (c) with a
+    `--dump-hidden` dump, the whole observation and the harness's state it does not carry (the
+    feet's contacts, the support, the tipping displacement). Episodes are split, the last fifth
+    of them held out.
 
-  /usr/bin/python3 tools/fit_labels.py FILE [--epochs N] [--inputs frame,full] [--seed S]
+  /usr/bin/python3 tools/fit_labels.py FILE [--epochs N] [--inputs frame,full[,hidden]] [--seed S]
   /usr/bin/python3 tools/fit_labels.py --check   (the white-part estimate on a known signal)
 """
 import argparse
@@ -23,22 +25,32 @@ import sys
 import numpy as np
 
 
-def load(path):
+def load(path, with_hidden=False):
+    """(observations, labels, episode) of a dump; with_hidden: and the harness's hidden state
+    (`--dump-hidden`, header CMOELBL2; no columns for a CMOELBL1 dump)."""
     with open(path, "rb") as f:
-        head = f.read(16)
-        if len(head) < 16 or head[:8] != b"CMOELBL1":
+        head = f.read(8)
+        if head not in (b"CMOELBL1", b"CMOELBL2"):
             sys.exit(f"{path}: not a label dump (cmoe_reward_probe --dump-labels)")
-        n_obs, n_act = np.frombuffer(head[8:], dtype=np.int32)
-        if not (0 < n_obs < 1 << 20 and 0 < n_act < 1 << 12):
-            sys.exit(f"{path}: sizes out of range ({n_obs}, {n_act})")
+        n_sizes = 2 if head == b"CMOELBL1" else 3
+        sizes = f.read(4 * n_sizes)
+        if len(sizes) < 4 * n_sizes:
+            sys.exit(f"{path}: truncated header")
+        sizes = np.frombuffer(sizes, dtype=np.int32)
+        n_obs, n_act = int(sizes[0]), int(sizes[1])
+        n_hidden = int(sizes[2]) if n_sizes == 3 else 0
+        if not (0 < n_obs < 1 << 20 and 0 < n_act < 1 << 12 and 0 <= n_hidden < 1 << 12):
+            sys.exit(f"{path}: sizes out of range ({n_obs}, {n_act}, {n_hidden})")
         data = np.frombuffer(f.read(), dtype=np.float32)
-    rec = int(n_obs) + int(n_act) + 1
+    rec = n_obs + n_hidden + n_act + 1
     if data.size == 0 or data.size % rec:
         sys.exit(f"{path}: truncated ({data.size} floats, records of {rec})")
     d = data.reshape(-1, rec)
     if not np.isfinite(d).all():
         sys.exit(f"{path}: non-finite values")
-    return d[:, :n_obs], d[:, n_obs:n_obs + n_act], d[:, -1].astype(np.int64)
+    obs, hidden = d[:, :n_obs], d[:, n_obs:n_obs + n_hidden]
+    labels, episode = d[:, n_obs + n_hidden:n_obs + n_hidden + n_act], d[:, -1].astype(np.int64)
+    return (obs, labels, episode, hidden) if with_hidden else (obs, labels, episode)
 
 
 def white_part(labels, episode):
@@ -102,7 +114,7 @@ def main():
     ap.add_argument("--frame", type=int, default=45, help="frame size (the newest frame leads the observation)")
     ap.add_argument("--heights", type=int, default=77, help="heights at the observation's end")
     a = ap.parse_args()
-    obs, labels, episode = load(a.file)
+    obs, labels, episode, hidden = load(a.file, with_hidden=True)
     episodes = np.unique(episode)
     held = episodes[int(0.8 * len(episodes)):]
     train = ~np.isin(episode, held)
@@ -115,9 +127,11 @@ def main():
         sys.exit("too few episodes to hold some out")
     inputs = {"frame": ("the newest frame and the heights", np.concatenate([obs[:, :a.frame], obs[:, -a.heights:]], 1)),
               "full": ("the whole observation", obs)}
+    if hidden.shape[1]:
+        inputs["hidden"] = ("the whole observation and the hidden state", np.concatenate([obs, hidden], 1))
     for key in a.inputs.split(","):
         if key not in inputs:
-            sys.exit(f"--inputs: unknown '{key}' (frame, full)")
+            sys.exit(f"--inputs: unknown '{key}' (frame, full; hidden with a --dump-hidden dump)")
         name, x = inputs[key]
         t, v = fit(x, labels, train, a.epochs, a.seed)
         print(f"MLP 256-128 on {name} ({x.shape[1]}), {a.epochs} epochs: training mse {t:.4f}, held out {v:.4f}"

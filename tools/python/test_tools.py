@@ -330,5 +330,51 @@ class SummarizeRuns(unittest.TestCase):
             self.assertIn("no benchmark report", err.getvalue())
 
 
+class LabelDumps(unittest.TestCase):
+    """fit_labels.load on hand-made dumps: the columns of each record where the header says."""
+
+    def write(self, path, magic, sizes, records):
+        import numpy as np
+        with open(path, "wb") as f:
+            f.write(magic)
+            f.write(np.asarray(sizes, dtype=np.int32).tobytes())
+            f.write(np.asarray(records, dtype=np.float32).tobytes())
+
+    def test_hidden_columns_between_observation_and_labels(self):
+        import numpy as np
+        import fit_labels
+        # 2 records: 3 observations, 2 hidden values, 4 labels, the episode index
+        rec = [[1, 2, 3, 10, 11, 20, 21, 22, 23, 0], [4, 5, 6, 12, 13, 24, 25, 26, 27, 1]]
+        with tempfile.TemporaryDirectory() as d:
+            p2 = os.path.join(d, "h.bin")
+            self.write(p2, b"CMOELBL2", [3, 4, 2], rec)
+            obs, labels, episode, hidden = fit_labels.load(p2, with_hidden=True)
+            np.testing.assert_array_equal(obs, [[1, 2, 3], [4, 5, 6]])
+            np.testing.assert_array_equal(hidden, [[10, 11], [12, 13]])
+            np.testing.assert_array_equal(labels, [[20, 21, 22, 23], [24, 25, 26, 27]])
+            np.testing.assert_array_equal(episode, [0, 1])
+            self.assertEqual(len(fit_labels.load(p2)), 3)  # fit_policy's reading: no hidden columns
+            p1 = os.path.join(d, "v1.bin")
+            self.write(p1, b"CMOELBL1", [3, 4], [r[:3] + r[5:] for r in rec])
+            obs1, labels1, _, hidden1 = fit_labels.load(p1, with_hidden=True)
+            np.testing.assert_array_equal(obs1, obs)
+            np.testing.assert_array_equal(labels1, labels)
+            self.assertEqual(hidden1.shape, (2, 0))
+
+    def test_truncated_and_mislabelled_dumps_are_refused(self):
+        import fit_labels
+        with tempfile.TemporaryDirectory() as d:
+            p = os.path.join(d, "t.bin")
+            self.write(p, b"CMOELBL2", [3, 4], [])  # the third size missing
+            with self.assertRaises(SystemExit):
+                fit_labels.load(p)
+            self.write(p, b"CMOELBL2", [3, 4, 2], [[1, 2, 3, 4, 5, 6, 7, 8, 9]])  # a record one short
+            with self.assertRaises(SystemExit):
+                fit_labels.load(p)
+            self.write(p, b"CMOELBL3", [3, 4, 2], [[0] * 10])
+            with self.assertRaises(SystemExit):
+                fit_labels.load(p)
+
+
 if __name__ == "__main__":
     unittest.main(verbosity=1)

@@ -204,6 +204,13 @@ class GaitExpert {
       look_gait_.command(look_sim_, scratch_);
       look_sim_.joint_positions(q_);
       look_sim_.joint_velocities(qd_);
+      if (c_.label == ExpertLabel::Targets) {
+        // the targets' accelerations with the label's own feedback, once for the step
+        const detail::TrackingModel& m = look_gait_.tracking_model();
+        const double w = c_.label_bandwidth;
+        for (Index i = 0; i < 12; ++i)
+          acc_(i) = m.qdd[static_cast<std::size_t>(i)] + 2 * w * (scratch_.qd(i) - qd_(i)) + w * w * (scratch_.q(i) - q_(i));
+      }
       for (Index i = 0; i < 12; ++i) {
         const JointSpec& j = robot.joints[static_cast<std::size_t>(i)];
         if (c_.label == ExpertLabel::Targets) {
@@ -211,13 +218,7 @@ class GaitExpert {
           const detail::TrackingModel& m = look_gait_.tracking_model();
           const int leg = static_cast<int>(i / 6);
           double ff = m.load[static_cast<std::size_t>(i)];
-          const double w = c_.label_bandwidth;
-          for (int c = 0; c < 6; ++c) {
-            const Index jc = 6 * leg + c;
-            const double acc = m.qdd[static_cast<std::size_t>(jc)] + 2 * w * (scratch_.qd(jc) - qd_(jc)) +
-                               w * w * (scratch_.q(jc) - q_(jc));
-            ff += m.H[static_cast<std::size_t>(leg)](i - 6 * leg, c) * acc;
-          }
+          for (int c = 0; c < 6; ++c) ff += m.H[static_cast<std::size_t>(leg)](i - 6 * leg, c) * acc_(6 * leg + c);
           action(i) += scratch_.q(i) + (j.kd * scratch_.qd(i) + ff) / j.kp - j.default_position;
           continue;
         }
@@ -255,7 +256,7 @@ class GaitExpert {
   Index replans_ = 0, restarts_ = 0;
   Sim look_sim_;
   JointCommand scratch_;
-  Eigen::Matrix<double, 12, 1> q_, qd_;
+  Eigen::Matrix<double, 12, 1> q_, qd_, acc_;
 };
 
 }  // namespace cmoe
