@@ -269,19 +269,21 @@ if(TARGET cmoe_reward_probe)
              COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/fit_labels.py ${CMOE_TEST_TMP_DIR}/labels_hidden.bin
                      --epochs 1 --inputs full,hidden)
     set_tests_properties(tool_fit_labels_hidden PROPERTIES FIXTURES_REQUIRED labels_hidden_dump SKIP_RETURN_CODE 77
-                         PASS_REGULAR_EXPRESSION "the whole observation \\(527\\).*the whole observation and the hidden state \\(533\\)")
+                         PASS_REGULAR_EXPRESSION "the whole observation \\(527\\).*the whole observation and the hidden state \\(543\\)")
     add_test(NAME tool_fit_labels_check COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/fit_labels.py --check)
     set_tests_properties(tool_fit_labels_check PROPERTIES PASS_REGULAR_EXPRESSION ": ok")
     add_test(NAME tool_fit_labels_not_a_dump
              COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/fit_labels.py ${CMAKE_CURRENT_LIST_FILE})
     set_tests_properties(tool_fit_labels_not_a_dump PROPERTIES WILL_FAIL TRUE)
     # the shipped model's policy fitted to the dumped labels (exit 0 only if the training mse
-    # fell), then driven by the probe
+    # fell), then driven by the probe; the six episodes of 30 records, shorter than --steps 31,
+    # count as falls, so --drop-before-fall 3 leaves 6 x 3 of the 180 records out
     add_test(NAME tool_fit_policy
              COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/fit_policy.py ${_probe_policy}
-                     ${CMOE_TEST_TMP_DIR}/labels.bin,${CMOE_TEST_TMP_DIR}/labels_policy_mix1.bin ${CMOE_TEST_TMP_DIR}/fitted.cmoe --epochs 2)
+                     ${CMOE_TEST_TMP_DIR}/labels.bin,${CMOE_TEST_TMP_DIR}/labels_policy_mix1.bin ${CMOE_TEST_TMP_DIR}/fitted.cmoe --epochs 2
+                     --drop-before-fall 3 --steps 31)
     set_tests_properties(tool_fit_policy PROPERTIES FIXTURES_REQUIRED "labels_dump;labels_policy_dump" FIXTURES_SETUP fitted_policy
-                         SKIP_RETURN_CODE 77 PASS_REGULAR_EXPRESSION "start: training mse [0-9.]+.*epoch 2: training mse [0-9.]+.*wrote ")
+                         SKIP_RETURN_CODE 77 PASS_REGULAR_EXPRESSION "162 samples of 6 episodes.*left out: 18 records, the last 3 of the episodes that ended in a fall before 31 steps.*start: training mse [0-9.]+.*epoch 2: training mse [0-9.]+.*wrote ")
     add_test(NAME tool_fit_policy_drives
              COMMAND cmoe_reward_probe --episodes 1 --steps 10 --disturbances off --policy ${CMOE_TEST_TMP_DIR}/fitted.cmoe)
     set_tests_properties(tool_fit_policy_drives PROPERTIES FIXTURES_REQUIRED fitted_policy
@@ -291,7 +293,9 @@ if(TARGET cmoe_reward_probe)
     add_test(NAME tool_fit_policy_not_a_model
              COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/fit_policy.py ${CMAKE_CURRENT_LIST_FILE} ${CMOE_TEST_TMP_DIR}/labels.bin ${CMOE_TEST_TMP_DIR}/never.cmoe)
     set_tests_properties(tool_fit_policy_not_a_model PROPERTIES FIXTURES_REQUIRED labels_dump)
-    set_tests_properties(tool_fit_policy_not_a_dump tool_fit_policy_not_a_model PROPERTIES WILL_FAIL TRUE)
+    add_test(NAME tool_fit_policy_bad_drop
+             COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/fit_policy.py ${_probe_policy} ${CMOE_TEST_TMP_DIR}/labels.bin ${CMOE_TEST_TMP_DIR}/never.cmoe --drop-before-fall -1)
+    set_tests_properties(tool_fit_policy_not_a_dump tool_fit_policy_not_a_model tool_fit_policy_bad_drop PROPERTIES WILL_FAIL TRUE)
   endif()
   add_test(NAME tool_cmoe_reward_probe_bad_smoothing COMMAND cmoe_reward_probe --expert-smoothing 1)
   add_test(NAME tool_cmoe_reward_probe_bad_gait COMMAND cmoe_reward_probe --expert-gait tracking_bandwith=25)

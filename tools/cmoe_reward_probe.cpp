@@ -45,10 +45,12 @@
 // `policy` row's instead (the states the model visits, labelled); with --dump-noisy, the
 // `expert_noise` row's (the states of the labels with noise of std --std on them, labelled
 // clean: demonstrations with noise injected, which reach states off the expert's own walk).
-// --dump-hidden adds to every record, after the observation, the harness's state the
-// observation does not carry (the feet's contacts, double support, the stance foot, the
-// tipping displacement in world x and y): the header is then "CMOELBL2" and three int32
-// (observation size, action count, hidden count 6). --obs-noise off leaves out the
+// --dump-hidden adds to every record, after the observation, the state the observation does
+// not carry, 16 values: the feet's contacts (2), double support, the stance foot, the tipping
+// displacement and its rate (world xy, 2 + 2), the zero-moment point's distance outside the
+// support (world xy, 2), the base's linear velocity (base frame, 3), the mass with the
+// payload, and the episode's PD gain factors kp, kd (2). The header is then "CMOELBL2" and
+// three int32 (observation size, action count, hidden count). --obs-noise off leaves out the
 // observation noise (TaskConfig::obs_noise), to tell its part in what a policy cannot learn.
 
 #include "cmoe/sim/benchmark.hpp"
@@ -177,9 +179,9 @@ int main(int argc, char** argv) {
   const RobotDescription robot = g1_description();
   TaskConfig tc;
   if (disturbances == "off") tc.randomization.disable_disturbances();
-  if (start_pose == "nominal") tc.randomization.initial_q_scale_min = tc.randomization.initial_q_scale_max = 1.0;
+  if (start_pose == "nominal") tc.randomization.start_nominal();
   tc.obs_noise.enabled = obs_noise == "on";
-  const int n_hidden = dump_hidden ? 6 : 0;
+  const int n_hidden = dump_hidden ? 16 : 0;
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> dump(nullptr, &std::fclose);
   if (!dump_path.empty()) {
     dump.reset(std::fopen(dump_path.c_str(), "wb"));
@@ -243,16 +245,18 @@ int main(int argc, char** argv) {
           expert.label(sim, robot, a, &task.state().action);
           if ((mode == dump_mode && dump) || mode == 6) task.actor_observation(obs);
           if (mode == dump_mode && dump) {
+            // the state the observation does not carry (none without --dump-hidden; see the
+            // file comment)
             if (dump_hidden) {
-              // the harness's state the observation does not carry: the feet's contacts, the
-              // support (double, the stance foot), the tipping displacement (world xy, m)
+              const Eigen::Vector2d tip = sim.tip_displacement(), tip_v = sim.tip_velocity(), zx = sim.zmp_excess(),
+                                    gains = task.gain_scales();
+              const Eigen::Vector3d& v = task.state().base_lin_vel;
               hidden << static_cast<float>(sim.foot(0).contact), static_cast<float>(sim.foot(1).contact),
-                  static_cast<float>(sim.double_support()), static_cast<float>(sim.stance_foot()),
-                  static_cast<float>(sim.tip_displacement().x()), static_cast<float>(sim.tip_displacement().y());
-              record << obs, hidden, a.cast<float>(), static_cast<float>(e);
-            } else {
-              record << obs, a.cast<float>(), static_cast<float>(e);
+                  static_cast<float>(sim.double_support()), static_cast<float>(sim.stance_foot()), tip.cast<float>(),
+                  tip_v.cast<float>(), zx.cast<float>(), v.cast<float>(), static_cast<float>(sim.mass()),
+                  gains.cast<float>();
             }
+            record << obs, hidden, a.cast<float>(), static_cast<float>(e);
             if (std::fwrite(record.data(), sizeof(float), static_cast<std::size_t>(record.size()), dump.get()) !=
                 static_cast<std::size_t>(record.size())) {
               std::fprintf(stderr, "--dump-labels: cannot write %s\n", dump_path.c_str());

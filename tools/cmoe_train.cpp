@@ -352,7 +352,7 @@ int main(int argc, char** argv) {
   ec.task.rewards.only_positive = only_positive;
   if (commands == "forward") ec.task.commands.easy_fraction = 0.0;
   if (disturbances == "off") ec.task.randomization.disable_disturbances();
-  if (start_pose == "nominal") ec.task.randomization.initial_q_scale_min = ec.task.randomization.initial_q_scale_max = 1.0;
+  if (start_pose == "nominal") ec.task.randomization.start_nominal();
   ec.expert = imitation > 0;
   ec.expert_config.replan = replan;
   ec.expert_config.gait_kind = gait_kind;

@@ -12,8 +12,9 @@ observations and labels, one record per policy step) and reports:
   - the validation error of MLPs fitted to the labels from (a) the newest frame and the
     heights (what the CMoE actor reads directly, besides its estimators' latents) and (b) the
     whole observation (the ten frames of history and the heights), and (c) with a
-    `--dump-hidden` dump, the whole observation and the harness's state it does not carry (the
-    feet's contacts, the support, the tipping displacement). Episodes are split, the last fifth
+    `--dump-hidden` dump, the whole observation and the state it does not carry (the feet's
+    contacts, the support, the tipping and its rate, the zero-moment point outside the support,
+    the base's linear velocity, the mass, the episode's gain factors). Episodes are split, the last fifth
     of them held out.
 
   /usr/bin/python3 tools/fit_labels.py FILE [--epochs N] [--inputs frame,full[,hidden]] [--seed S]
@@ -51,6 +52,21 @@ def load(path, with_hidden=False):
     obs, hidden = d[:, :n_obs], d[:, n_obs:n_obs + n_hidden]
     labels, episode = d[:, n_obs + n_hidden:n_obs + n_hidden + n_act], d[:, -1].astype(np.int64)
     return (obs, labels, episode, hidden) if with_hidden else (obs, labels, episode)
+
+
+def before_fall(episode, steps, n):
+    """Mask of the records among the last n of every episode with fewer than `steps` records:
+    the probe's episodes end at its time limit (`--steps`) or by a termination, so the shorter
+    ones ended in a fall, and their last records are the states from which the expert fell."""
+    import numpy as np
+    mask = np.zeros(len(episode), dtype=bool)
+    if n <= 0:
+        return mask
+    for e in np.unique(episode):
+        idx = np.flatnonzero(episode == e)
+        if len(idx) < steps:
+            mask[idx[-n:]] = True
+    return mask
 
 
 def white_part(labels, episode):

@@ -12,6 +12,11 @@ the model with the fitted policy, for cmoe_benchmark, cmoe_reward_probe --policy
 round. A tenth of the episodes (drawn by --seed) is held out.
 
   /usr/bin/python3 tools/fit_policy.py MODEL DUMP[,DUMP...] OUT [--epochs N] [--batch B] [--lr X] [--seed S]
+                                        [--drop-before-fall N [--steps T]]
+
+--drop-before-fall N leaves out of the fit (and of the held-out error) the last N records of
+every episode that ended in a fall, before the probe's time limit of T steps (`--steps`,
+default 500): the states from which the expert itself fell, whose labels do not walk.
 
 DAgger, one round: cmoe_reward_probe --policy M_k --dump-labels D_k, then
 fit_policy.py M_k D_0,...,D_k M_{k+1} (docs/results.md). Prints the training and held-out mse
@@ -27,7 +32,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "python"))
 
-from fit_labels import load  # noqa: E402
+from fit_labels import before_fall, load  # noqa: E402
 
 
 def main():
@@ -39,9 +44,11 @@ def main():
     ap.add_argument("--batch", type=int, default=1024)
     ap.add_argument("--lr", type=float, default=1e-3)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--drop-before-fall", type=int, default=0)
+    ap.add_argument("--steps", type=int, default=500)
     a = ap.parse_args()
-    if not (a.epochs >= 1 and a.batch >= 1 and np.isfinite(a.lr) and a.lr > 0):
-        sys.exit("--epochs, --batch: >= 1; --lr: > 0")
+    if not (a.epochs >= 1 and a.batch >= 1 and np.isfinite(a.lr) and a.lr > 0 and a.drop_before_fall >= 0 and a.steps >= 1):
+        sys.exit("--epochs, --batch, --steps: >= 1; --lr: > 0; --drop-before-fall: >= 0")
     try:
         import torch
     except ImportError:
@@ -63,15 +70,18 @@ def main():
         sys.exit(f"{a.model}: the tensors do not match the config's network (missing: {missing[:3]})")
     model.load_state_dict({k: tensors[k] for k in sd})
 
-    xs, ys, es, first = [], [], [], 0
+    xs, ys, es, first, dropped = [], [], [], 0, 0
     for path in a.dumps.split(","):
         x, y, e = load(path)
         if x.shape[1] != model.L["actor"][-1]["offset"] + model.L["actor"][-1]["size"] or y.shape[1] != model.config["observation"]["n_actions"]:
             sys.exit(f"{path}: observations of {x.shape[1]} and labels of {y.shape[1]} do not fit {a.model}")
-        xs.append(x)
-        ys.append(y)
-        es.append(e - e.min() + first)
-        first = es[-1].max() + 1
+        e = e - e.min() + first  # (numbered before any are left out: the same episodes held out)
+        first = e.max() + 1
+        keep = ~before_fall(e, a.steps, a.drop_before_fall)
+        dropped += int((~keep).sum())
+        xs.append(x[keep])
+        ys.append(y[keep])
+        es.append(e[keep])
     x, y, e = np.concatenate(xs), np.concatenate(ys), np.concatenate(es)
     torch.manual_seed(a.seed)
     held_episode = np.random.default_rng(a.seed).random(first) < 0.1
@@ -96,6 +106,8 @@ def main():
 
     t0, v0 = errors()
     print(f"{len(X)} samples of {first} episodes ({int(train.sum())} for fitting), label variance {float(Y.var(0).mean()):.4f}")
+    if a.drop_before_fall:
+        print(f"left out: {dropped} records, the last {a.drop_before_fall} of the episodes that ended in a fall before {a.steps} steps")
     print(f"start: training mse {t0:.4f}, held out {v0:.4f}", flush=True)
     t = t0
     for ep in range(a.epochs):

@@ -307,6 +307,34 @@ TEST_CASE("domain randomisation draws the payload and the gains per episode") {
   CHECK_FALSE(validate(c).ok());
 }
 
+TEST_CASE("the initial pose is drawn around the default angles, and start_nominal() starts from them") {
+  TaskConfig c = test::quiet_task_config();
+  c.randomization.enabled = true;
+  c.randomization.disable_disturbances();
+  const RobotDescription robot = g1_description();
+  KinematicHarness sim;
+  LocomotionTask<KinematicHarness> task(c, robot);
+  REQUIRE(task.bind(sim).ok());
+  Rng rng(4);
+  task.reset(sim, EpisodeSpec{}, rng);
+  Vector<double> q(12);
+  sim.joint_positions(q);
+  double off = 0;  // (the harness's joint order is the robot's)
+  for (Index i = 0; i < 12; ++i) off = std::max(off, std::abs(q(i) - robot.joints[static_cast<std::size_t>(i)].default_position));
+  CHECK(off > 0.01);
+  c.randomization.start_nominal();
+  CHECK(c.randomization.initial_q_scale_min == 1.0);
+  CHECK(c.randomization.initial_q_scale_max == 1.0);
+  CHECK(validate(c).ok());
+  LocomotionTask<KinematicHarness> nominal(c, robot);
+  REQUIRE(nominal.bind(sim).ok());
+  for (int e = 0; e < 3; ++e) {
+    nominal.reset(sim, EpisodeSpec{}, rng);
+    sim.joint_positions(q);
+    for (Index i = 0; i < 12; ++i) CHECK(q(i) == doctest::Approx(robot.joints[static_cast<std::size_t>(i)].default_position).epsilon(1e-12));
+  }
+}
+
 TEST_CASE("the disturbance force is redrawn every interval, and disable_disturbances() turns it and the pushes off") {
   TaskConfig c = test::quiet_task_config();
   c.randomization.enabled = true;

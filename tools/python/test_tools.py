@@ -361,6 +361,16 @@ class LabelDumps(unittest.TestCase):
             np.testing.assert_array_equal(labels1, labels)
             self.assertEqual(hidden1.shape, (2, 0))
 
+    def test_before_fall_marks_the_last_records_of_the_short_episodes(self):
+        import numpy as np
+        import fit_labels
+        # episodes 0 (5 records: the time limit), 1 (3: a fall), 2 (1: a fall)
+        episode = np.array([0, 0, 0, 0, 0, 1, 1, 1, 2])
+        np.testing.assert_array_equal(fit_labels.before_fall(episode, 5, 2), [0, 0, 0, 0, 0, 0, 1, 1, 1])
+        np.testing.assert_array_equal(fit_labels.before_fall(episode, 5, 0), [0] * 9)
+        np.testing.assert_array_equal(fit_labels.before_fall(episode, 6, 1), [0, 0, 0, 0, 1, 0, 0, 1, 1])
+        np.testing.assert_array_equal(fit_labels.before_fall(episode, 5, 10), [0, 0, 0, 0, 0, 1, 1, 1, 1])
+
     def test_truncated_and_mislabelled_dumps_are_refused(self):
         import fit_labels
         with tempfile.TemporaryDirectory() as d:

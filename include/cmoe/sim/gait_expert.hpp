@@ -205,27 +205,28 @@ class GaitExpert {
       look_sim_.joint_positions(q_);
       look_sim_.joint_velocities(qd_);
       if (c_.label == ExpertLabel::Targets) {
-        // the targets' accelerations with the label's own feedback, once for the step
+        // the target, its rate and the feed-forward through the nominal PD (see the file
+        // comment); the feed-forward uses the targets' accelerations with the label's own
+        // feedback, worked out once for the step
         const detail::TrackingModel& m = look_gait_.tracking_model();
         const double w = c_.label_bandwidth;
         for (Index i = 0; i < 12; ++i)
           acc_(i) = m.qdd[static_cast<std::size_t>(i)] + 2 * w * (scratch_.qd(i) - qd_(i)) + w * w * (scratch_.q(i) - q_(i));
-      }
-      for (Index i = 0; i < 12; ++i) {
-        const JointSpec& j = robot.joints[static_cast<std::size_t>(i)];
-        if (c_.label == ExpertLabel::Targets) {
-          // the target, its rate and the feed-forward through the nominal PD (see the file comment)
-          const detail::TrackingModel& m = look_gait_.tracking_model();
+        for (Index i = 0; i < 12; ++i) {
+          const JointSpec& j = robot.joints[static_cast<std::size_t>(i)];
           const int leg = static_cast<int>(i / 6);
           double ff = m.load[static_cast<std::size_t>(i)];
           for (int c = 0; c < 6; ++c) ff += m.H[static_cast<std::size_t>(leg)](i - 6 * leg, c) * acc_(6 * leg + c);
           action(i) += scratch_.q(i) + (j.kd * scratch_.qd(i) + ff) / j.kp - j.default_position;
-          continue;
         }
-        // the gait's own PD part too (zero for its torque commands)
-        const double tau = scratch_.kp(i) * (scratch_.q(i) - q_(i)) + scratch_.kd(i) * (scratch_.qd(i) - qd_(i)) +
-                           scratch_.tau_ff(i);
-        action(i) += q_(i) + (tau + j.kd * qd_(i)) / j.kp - j.default_position;
+      } else {
+        // the torque the gait commands, its own PD part included (zero for its torque commands)
+        for (Index i = 0; i < 12; ++i) {
+          const JointSpec& j = robot.joints[static_cast<std::size_t>(i)];
+          const double tau = scratch_.kp(i) * (scratch_.q(i) - q_(i)) + scratch_.kd(i) * (scratch_.qd(i) - qd_(i)) +
+                             scratch_.tau_ff(i);
+          action(i) += q_(i) + (tau + j.kd * qd_(i)) / j.kp - j.default_position;
+        }
       }
       look_sim_.set_joint_command(scratch_);
       look_sim_.step();

@@ -523,6 +523,8 @@ class KinematicHarness {
   /// The tipping displacement of the CoM (world xy, m) and the zero-moment point's distance
   /// outside the support polygon in the last step (zero inside).
   Eigen::Vector2d tip_displacement() const noexcept { return tip_; }
+  /// The tipping displacement's rate (world xy, m/s).
+  Eigen::Vector2d tip_velocity() const noexcept { return tip_v_; }
   Eigen::Vector2d zmp_excess() const noexcept { return zmp_excess_; }
   /// The corners of the support polygon (world xy; see support_margin_x/y); returns how many.
   int support_polygon(std::array<Eigen::Vector2d, 8>& corners) const { return support_points(corners); }

@@ -84,6 +84,9 @@ struct RandomizationConfig {
     disturbance_interval = 0;
     push_interval_seconds = 0;
   }
+  /// Every episode from the default joint angles, not q0 x U(min, max) (`--start-pose nominal`
+  /// of cmoe_train and cmoe_reward_probe).
+  void start_nominal() noexcept { initial_q_scale_min = initial_q_scale_max = 1.0; }
   /// Whether the task applies random forces on the base or pushes.
   bool has_disturbances() const noexcept { return enabled && (disturbance_interval > 0 || push_interval_seconds > 0); }
 };
@@ -219,6 +222,8 @@ class LocomotionTask {
   const RobotDescription& robot() const noexcept { return r_; }
   const ObservationLayout& layout() const noexcept { return layout_; }
   const RobotState& state() const noexcept { return st_; }
+  /// This episode's PD gain factors (kp, kd): 1 without randomisation.
+  Eigen::Vector2d gain_scales() const noexcept { return {kp_scale_, kd_scale_}; }
   const RewardBreakdown& last_reward() const noexcept { return reward_; }
   const EpisodeSpec& episode() const noexcept { return ep_; }
   double episode_time() const noexcept { return static_cast<double>(steps_) * r_.policy_dt(); }
