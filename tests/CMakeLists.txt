@@ -269,7 +269,18 @@ if(TARGET cmoe_reward_probe)
              COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/fit_labels.py ${CMOE_TEST_TMP_DIR}/labels_hidden.bin
                      --epochs 1 --inputs full,hidden)
     set_tests_properties(tool_fit_labels_hidden PROPERTIES FIXTURES_REQUIRED labels_hidden_dump SKIP_RETURN_CODE 77
-                         PASS_REGULAR_EXPRESSION "the whole observation \\(527\\).*the whole observation and the hidden state \\(543\\)")
+                         PASS_REGULAR_EXPRESSION "the whole observation \\(527\\).*the whole observation and the hidden state \\(551\\)")
+    # the base velocity's three columns alone; the held-out episode (the last of 3) has 30
+    # records, all counted as before a fall with --steps 31, of which the last 3 are a tenth
+    add_test(NAME tool_fit_labels_hidden_columns
+             COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/fit_labels.py ${CMOE_TEST_TMP_DIR}/labels_hidden.bin
+                     --epochs 1 --inputs hidden --hidden-columns 10-12 --before-fall 3 --steps 31)
+    set_tests_properties(tool_fit_labels_hidden_columns PROPERTIES FIXTURES_REQUIRED labels_hidden_dump SKIP_RETURN_CODE 77
+                         PASS_REGULAR_EXPRESSION "hidden state \\(530\\).*the last 3 records before a fall \\(0.100 of them\\): [0-9.]+; the rest: [0-9.]+")
+    add_test(NAME tool_fit_labels_bad_hidden_columns
+             COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/fit_labels.py ${CMOE_TEST_TMP_DIR}/labels_hidden.bin
+                     --inputs hidden --hidden-columns 22-24)
+    set_tests_properties(tool_fit_labels_bad_hidden_columns PROPERTIES FIXTURES_REQUIRED labels_hidden_dump WILL_FAIL TRUE)
     add_test(NAME tool_fit_labels_check COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/fit_labels.py --check)
     set_tests_properties(tool_fit_labels_check PROPERTIES PASS_REGULAR_EXPRESSION ": ok")
     add_test(NAME tool_fit_labels_not_a_dump

@@ -46,10 +46,13 @@
 // `expert_noise` row's (the states of the labels with noise of std --std on them, labelled
 // clean: demonstrations with noise injected, which reach states off the expert's own walk).
 // --dump-hidden adds to every record, after the observation, the state the observation does
-// not carry, 16 values: the feet's contacts (2), double support, the stance foot, the tipping
+// not carry, 24 values: the feet's contacts (2), double support, the stance foot, the tipping
 // displacement and its rate (world xy, 2 + 2), the zero-moment point's distance outside the
 // support (world xy, 2), the base's linear velocity (base frame, 3), the mass with the
-// payload, and the episode's PD gain factors kp, kd (2). The header is then "CMOELBL2" and
+// payload, the episode's PD gain factors kp, kd (2), the double-support blend's weight, the
+// feet's pin ages (s, at most 1; 2), the pinned soles' tilts (their normals' world x and y,
+// zero where not pinned; 2 + 2) and the yaw from the expert's heading (rad; the expert walks
+// along the heading it had at the episode's start, whatever the command). The header is then "CMOELBL2" and
 // three int32 (observation size, action count, hidden count). --obs-noise off leaves out the
 // observation noise (TaskConfig::obs_noise), to tell its part in what a policy cannot learn.
 
@@ -66,6 +69,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <memory>
@@ -181,7 +185,7 @@ int main(int argc, char** argv) {
   if (disturbances == "off") tc.randomization.disable_disturbances();
   if (start_pose == "nominal") tc.randomization.start_nominal();
   tc.obs_noise.enabled = obs_noise == "on";
-  const int n_hidden = dump_hidden ? 16 : 0;
+  const int n_hidden = dump_hidden ? 24 : 0;
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> dump(nullptr, &std::fclose);
   if (!dump_path.empty()) {
     dump.reset(std::fopen(dump_path.c_str(), "wb"));
@@ -251,10 +255,20 @@ int main(int argc, char** argv) {
               const Eigen::Vector2d tip = sim.tip_displacement(), tip_v = sim.tip_velocity(), zx = sim.zmp_excess(),
                                     gains = task.gain_scales();
               const Eigen::Vector3d& v = task.state().base_lin_vel;
+              Eigen::Vector2d tilt[2];
+              for (int k = 0; k < 2; ++k) {
+                Eigen::Vector3d pin_p;
+                Eigen::Matrix3d pin_R;
+                tilt[k] = sim.foot_pin(k, pin_p, pin_R) ? Eigen::Vector2d(pin_R.col(2).head<2>()) : Eigen::Vector2d::Zero();
+              }
               hidden << static_cast<float>(sim.foot(0).contact), static_cast<float>(sim.foot(1).contact),
                   static_cast<float>(sim.double_support()), static_cast<float>(sim.stance_foot()), tip.cast<float>(),
                   tip_v.cast<float>(), zx.cast<float>(), v.cast<float>(), static_cast<float>(sim.mass()),
-                  gains.cast<float>();
+                  gains.cast<float>(), static_cast<float>(sim.blend_weight()),
+                  static_cast<float>(std::min(1.0, sim.pin_age(0))), static_cast<float>(std::min(1.0, sim.pin_age(1))),
+                  tilt[0].cast<float>(), tilt[1].cast<float>(),
+                  static_cast<float>(std::remainder(yaw_wxyz(sim.base_pose().quat_wxyz) - expert.teacher().heading(),
+                                                    2 * 3.14159265358979323846));
             }
             record << obs, hidden, a.cast<float>(), static_cast<float>(e);
             if (std::fwrite(record.data(), sizeof(float), static_cast<std::size_t>(record.size()), dump.get()) !=

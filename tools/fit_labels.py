@@ -14,10 +14,18 @@ observations and labels, one record per policy step) and reports:
     whole observation (the ten frames of history and the heights), and (c) with a
     `--dump-hidden` dump, the whole observation and the state it does not carry (the feet's
     contacts, the support, the tipping and its rate, the zero-moment point outside the support,
-    the base's linear velocity, the mass, the episode's gain factors). Episodes are split, the last fifth
+    the base's linear velocity, the mass, the episode's gain factors, the double-support blend,
+    the feet's pins, the yaw from the expert's heading). Episodes are split, the last fifth
     of them held out.
 
   /usr/bin/python3 tools/fit_labels.py FILE [--epochs N] [--inputs frame,full[,hidden]] [--seed S]
+                                       [--hidden-columns a,b-c] [--before-fall N [--steps T]]
+
+--hidden-columns picks the hidden columns the hidden fit adds (the probe's order: contacts 0-1,
+support 2-3, tipping 4-7, zero-moment point 8-9, base velocity 10-12, mass and gains 13-15,
+blend weight 16, pin ages 17-18, soles' tilts 19-22, yaw from the expert's heading 23);
+--before-fall N reports the held-out error apart for the last N records of the episodes that
+ended in a fall (shorter than the probe's --steps T, default 500) and for the rest.
   /usr/bin/python3 tools/fit_labels.py --check   (the white-part estimate on a known signal)
 """
 import argparse
@@ -104,7 +112,8 @@ def fit(x, y, train, epochs, seed):
             loss.backward()
             opt.step()
     with torch.no_grad():
-        return float(((net(Xt) - Yt) ** 2).mean()), float(((net(Xv) - Yv) ** 2).mean())
+        sq_held = ((net(Xv) - Yv) ** 2).mean(1).numpy()
+        return float(((net(Xt) - Yt) ** 2).mean()), float(sq_held.mean()), sq_held
 
 
 def check():
@@ -129,6 +138,10 @@ def main():
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--frame", type=int, default=45, help="frame size (the newest frame leads the observation)")
     ap.add_argument("--heights", type=int, default=77, help="heights at the observation's end")
+    ap.add_argument("--hidden-columns", default="", help="the hidden columns the hidden fit adds (a,b-c; all by default)")
+    ap.add_argument("--before-fall", type=int, default=0,
+                    help="also the held-out error apart for the last N records of the episodes that ended in a fall")
+    ap.add_argument("--steps", type=int, default=500, help="the probe's time limit (--steps), for --before-fall")
     a = ap.parse_args()
     obs, labels, episode, hidden = load(a.file, with_hidden=True)
     episodes = np.unique(episode)
@@ -144,14 +157,27 @@ def main():
     inputs = {"frame": ("the newest frame and the heights", np.concatenate([obs[:, :a.frame], obs[:, -a.heights:]], 1)),
               "full": ("the whole observation", obs)}
     if hidden.shape[1]:
-        inputs["hidden"] = ("the whole observation and the hidden state", np.concatenate([obs, hidden], 1))
+        cols = list(range(hidden.shape[1]))
+        if a.hidden_columns:
+            try:
+                cols = [c for part in a.hidden_columns.split(",")
+                        for c in (range(int(part.split("-")[0]), int(part.split("-")[1]) + 1) if "-" in part else [int(part)])]
+            except ValueError:
+                sys.exit(f"--hidden-columns: not a list of columns and ranges: '{a.hidden_columns}'")
+            if not cols or any(c < 0 or c >= hidden.shape[1] for c in cols):
+                sys.exit(f"--hidden-columns: columns in [0, {hidden.shape[1] - 1}]")
+        inputs["hidden"] = ("the whole observation and the hidden state", np.concatenate([obs, hidden[:, cols]], 1))
     for key in a.inputs.split(","):
         if key not in inputs:
             sys.exit(f"--inputs: unknown '{key}' (frame, full; hidden with a --dump-hidden dump)")
         name, x = inputs[key]
-        t, v = fit(x, labels, train, a.epochs, a.seed)
+        t, v, sq = fit(x, labels, train, a.epochs, a.seed)
         print(f"MLP 256-128 on {name} ({x.shape[1]}), {a.epochs} epochs: training mse {t:.4f}, held out {v:.4f}"
               f" ({v / var.mean():.2f} of the variance)")
+        if a.before_fall > 0:
+            near = before_fall(episode, a.steps, a.before_fall)[~train]
+            print(f"  held out, the last {a.before_fall} records before a fall ({near.mean():.3f} of them): "
+                  f"{sq[near].mean() if near.any() else float('nan'):.4f}; the rest: {sq[~near].mean():.4f}")
 
 
 if __name__ == "__main__":

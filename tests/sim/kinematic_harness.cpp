@@ -153,6 +153,8 @@ TEST_CASE("standing on one leg: the foot lifts and lands, the stance foot does n
   bool single_support = false;
   Eigen::Vector3d left_single = Eigen::Vector3d::Zero();
   bool have_single = false;
+  int landed_at = -1;  // the physics step after which the right foot was down again
+  CHECK(h.pin_age(0) >= 1e9);  // (both feet laid flat at the reset)
   for (int t = 0; t < 150; ++t) {
     const double u = t < 25 ? 0.0 : (t < 75 ? (t - 25) / 50.0 : (t < 125 ? (125 - t) / 50.0 : 0.0));
     Vector<double> q = q0;
@@ -160,7 +162,13 @@ TEST_CASE("standing on one leg: the foot lifts and lands, the stance foot does n
     q(9) += 0.8 * u;  // right knee
     q(10) -= 0.4 * u;  // right ankle pitch
     h.set_joint_command(hold(h, q));
-    for (int k = 0; k < 4; ++k) h.step();
+    for (int k = 0; k < 4; ++k) {
+      h.step();
+      if (single_support && landed_at < 0 && h.foot(1).contact) landed_at = 4 * t + k;
+      CHECK(h.blend_weight() >= 0.0);
+      CHECK(h.blend_weight() <= 1.0);
+    }
+    if (!h.foot(1).contact) CHECK(h.pin_age(1) == 0.0);  // not pinned
     single_support = single_support || !h.foot(1).contact;
     max_left_move = std::max(max_left_move, (h.foot(0).position - left_before).norm());
     if (!h.foot(1).contact) {  // on one foot that foot is pinned exactly
@@ -174,6 +182,10 @@ TEST_CASE("standing on one leg: the foot lifts and lands, the stance foot does n
   CHECK(h.events().lift_offs >= 1);
   CHECK(h.events().touchdowns >= 1);
   CHECK(h.foot(1).contact);  // back down
+  // the landed foot's pin is as old as the time since it landed
+  REQUIRE(landed_at >= 0);
+  CHECK(h.pin_age(1) == doctest::Approx((4 * 150 - 1 - landed_at) * h.physics_dt()).epsilon(1e-6));
+  CHECK(h.pin_age(0) >= 1e9);  // the stance foot never lifted
   CHECK(max_left_move < 0.02);  // double support's blend slides it a little at most
   CHECK(max_tilt < 0.05);       // on one leg within the support
   CHECK(h.illegal_contacts() == 0);

@@ -538,6 +538,14 @@ class KinematicHarness {
     R = pin.R;
     return pin.active;
   }
+  /// Leg 1's weight in the double-support blend of the pelvis pose (it moves towards the
+  /// lever rule's share over `shift_time`).
+  double blend_weight() const noexcept { return w1_; }
+  /// Seconds since foot k was pinned (0 where it is not; 1e9 for a foot laid flat at a reset).
+  double pin_age(int k) const noexcept {
+    const Pin& pin = pin_[k == 0 ? 0 : 1];
+    return pin.active ? pin.age : 0.0;
+  }
   /// The leg frames (base frame) of foot k, from the last step.
   const LegFrames& leg_frames(int k) const noexcept { return legs_[k == 0 ? 0 : 1]; }
   /// The static joint torques gravity puts on the supporting legs at the current pose.
