@@ -270,13 +270,13 @@ if(TARGET cmoe_reward_probe)
                      --epochs 1 --inputs full,hidden)
     set_tests_properties(tool_fit_labels_hidden PROPERTIES FIXTURES_REQUIRED labels_hidden_dump SKIP_RETURN_CODE 77
                          PASS_REGULAR_EXPRESSION "the whole observation \\(527\\).*the whole observation and the hidden state \\(551\\)")
-    # the base velocity's three columns alone; the held-out episode (the last of 3) has 30
-    # records, all counted as before a fall with --steps 31, of which the last 3 are a tenth
+    # the base velocity's three columns alone; the held-out episode (the last of 3), of at most
+    # 30 records, counts as a fall with --steps 31, and its last 3 records are reported apart
     add_test(NAME tool_fit_labels_hidden_columns
              COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/fit_labels.py ${CMOE_TEST_TMP_DIR}/labels_hidden.bin
                      --epochs 1 --inputs hidden --hidden-columns 10-12 --before-fall 3 --steps 31)
     set_tests_properties(tool_fit_labels_hidden_columns PROPERTIES FIXTURES_REQUIRED labels_hidden_dump SKIP_RETURN_CODE 77
-                         PASS_REGULAR_EXPRESSION "hidden state \\(530\\).*the last 3 records before a fall \\(0.100 of them\\): [0-9.]+; the rest: [0-9.]+")
+                         PASS_REGULAR_EXPRESSION "hidden state \\(530\\).*the last 3 records before a fall \\(0\\.[0-9]+ of them\\): [0-9.]+; the rest: [0-9.]+")
     add_test(NAME tool_fit_labels_bad_hidden_columns
              COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/fit_labels.py ${CMOE_TEST_TMP_DIR}/labels_hidden.bin
                      --inputs hidden --hidden-columns 22-24)
@@ -287,14 +287,15 @@ if(TARGET cmoe_reward_probe)
              COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/fit_labels.py ${CMAKE_CURRENT_LIST_FILE})
     set_tests_properties(tool_fit_labels_not_a_dump PROPERTIES WILL_FAIL TRUE)
     # the shipped model's policy fitted to the dumped labels (exit 0 only if the training mse
-    # fell), then driven by the probe; the six episodes of 30 records, shorter than --steps 31,
-    # count as falls, so --drop-before-fall 3 leaves 6 x 3 of the 180 records out
+    # fell), then driven by the probe; the six episodes, of at most 30 records (fewer where one
+    # fell), are all shorter than --steps 31 and count as falls, so --drop-before-fall 3
+    # leaves 6 x 3 records out
     add_test(NAME tool_fit_policy
              COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/fit_policy.py ${_probe_policy}
                      ${CMOE_TEST_TMP_DIR}/labels.bin,${CMOE_TEST_TMP_DIR}/labels_policy_mix1.bin ${CMOE_TEST_TMP_DIR}/fitted.cmoe --epochs 2
                      --drop-before-fall 3 --steps 31)
     set_tests_properties(tool_fit_policy PROPERTIES FIXTURES_REQUIRED "labels_dump;labels_policy_dump" FIXTURES_SETUP fitted_policy
-                         SKIP_RETURN_CODE 77 PASS_REGULAR_EXPRESSION "162 samples of 6 episodes.*left out: 18 records, the last 3 of the episodes that ended in a fall before 31 steps.*start: training mse [0-9.]+.*epoch 2: training mse [0-9.]+.*wrote ")
+                         SKIP_RETURN_CODE 77 PASS_REGULAR_EXPRESSION "samples of 6 episodes.*left out: 18 records, the last 3 of the episodes that ended in a fall before 31 steps.*start: training mse [0-9.]+.*epoch 2: training mse [0-9.]+.*wrote ")
     add_test(NAME tool_fit_policy_drives
              COMMAND cmoe_reward_probe --episodes 1 --steps 10 --disturbances off --policy ${CMOE_TEST_TMP_DIR}/fitted.cmoe)
     set_tests_properties(tool_fit_policy_drives PROPERTIES FIXTURES_REQUIRED fitted_policy
