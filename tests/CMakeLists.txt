@@ -24,6 +24,7 @@ add_executable(cmoe_tests
   support/network_fixture.cpp
   analysis/gate_recording.cpp
   analysis/specialisation.cpp
+  core/angle.cpp
   core/rng.cpp
   core/sincos.cpp
   core/status.cpp
@@ -213,9 +214,13 @@ if(TARGET cmoe_reward_probe)
                        PASS_REGULAR_EXPRESSION "falls: body contact/tilt/gap\nzero +[0-9.]+ [^\n]* m/s +[0-2]/[0-2]/[0-2]\n")
   add_test(NAME tool_cmoe_reward_probe_bad_start_pose COMMAND cmoe_reward_probe --episodes 1 --steps 5 --start-pose crouched)
   add_test(NAME tool_cmoe_reward_probe_bad_label COMMAND cmoe_reward_probe --episodes 1 --steps 5 --expert-label pd)
+  add_test(NAME tool_cmoe_reward_probe_noise_correlation
+           COMMAND cmoe_reward_probe --episodes 2 --steps 10 --disturbances off --expert-kind reactive --std 0.2 --noise-correlation 0.8)
+  set_tests_properties(tool_cmoe_reward_probe_noise_correlation PROPERTIES PASS_REGULAR_EXPRESSION "expert_noise .*noise std 0.200, correlation 0.80\\)")
+  add_test(NAME tool_cmoe_reward_probe_bad_noise_correlation COMMAND cmoe_reward_probe --episodes 1 --steps 5 --noise-correlation 1)
   add_test(NAME tool_cmoe_reward_probe_bad_label_bandwidth COMMAND cmoe_reward_probe --episodes 1 --steps 5 --expert-label targets --expert-label-bandwidth 500)
   set_tests_properties(tool_cmoe_reward_probe_bad_kind tool_cmoe_reward_probe_bad_label tool_cmoe_reward_probe_bad_label_bandwidth
-                       tool_cmoe_reward_probe_bad_start_pose PROPERTIES WILL_FAIL TRUE)
+                       tool_cmoe_reward_probe_bad_start_pose tool_cmoe_reward_probe_bad_noise_correlation PROPERTIES WILL_FAIL TRUE)
   add_test(NAME tool_cmoe_reward_probe_smoothing
            COMMAND cmoe_reward_probe --episodes 1 --steps 5 --disturbances off --expert-smoothing 0.3 --expert-gait tracking_bandwidth=25)
   set_tests_properties(tool_cmoe_reward_probe_smoothing PROPERTIES PASS_REGULAR_EXPRESSION "label smoothing 0.30, tracking bandwidth 25.0 rad/s")
@@ -277,6 +282,15 @@ if(TARGET cmoe_reward_probe)
                      --epochs 1 --inputs hidden --hidden-columns 10-12 --before-fall 3 --steps 31)
     set_tests_properties(tool_fit_labels_hidden_columns PROPERTIES FIXTURES_REQUIRED labels_hidden_dump SKIP_RETURN_CODE 77
                          PASS_REGULAR_EXPRESSION "hidden state \\(530\\).*the last 3 records before a fall \\(0\\.[0-9]+ of them\\): [0-9.]+; the rest: [0-9.]+")
+    # all three episodes (at most 30 records) count as falls with --steps 31
+    add_test(NAME tool_fit_labels_falls
+             COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/fit_labels.py ${CMOE_TEST_TMP_DIR}/labels_hidden.bin
+                     --falls --steps 31)
+    set_tests_properties(tool_fit_labels_falls PROPERTIES FIXTURES_REQUIRED labels_hidden_dump SKIP_RETURN_CODE 77
+                         PASS_REGULAR_EXPRESSION "3 of 3 episodes ended before 31 steps:\n +[0-9]+  (not tipped|tipped)")
+    add_test(NAME tool_fit_labels_falls_needs_hidden
+             COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/fit_labels.py ${CMOE_TEST_TMP_DIR}/labels.bin --falls)
+    set_tests_properties(tool_fit_labels_falls_needs_hidden PROPERTIES FIXTURES_REQUIRED labels_dump WILL_FAIL TRUE)
     add_test(NAME tool_fit_labels_bad_hidden_columns
              COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/fit_labels.py ${CMOE_TEST_TMP_DIR}/labels_hidden.bin
                      --inputs hidden --hidden-columns 22-24)

@@ -28,7 +28,7 @@
 //                     [--dump-labels FILE] [--policy MODEL] [--policy-mix F]
 //                     [--expert-kind scripted|reactive] [--expert-label torque|targets]
 //                     [--expert-label-bandwidth W] [--dump-noisy] [--start-pose randomised|nominal]
-//                     [--obs-noise on|off] [--dump-hidden]
+//                     [--obs-noise on|off] [--dump-hidden] [--noise-correlation R]
 //
 // --disturbances off leaves out the random forces on the base and the pushes, and
 // --expert-replan sets how the expert takes up a plan the robot has left and --expert-lift-wait
@@ -55,7 +55,12 @@
 // along the heading it had at the episode's start, whatever the command). The header is then "CMOELBL2" and
 // three int32 (observation size, action count, hidden count). --obs-noise off leaves out the
 // observation noise (TaskConfig::obs_noise), to tell its part in what a policy cannot learn.
+// --noise-correlation R in [0, 1) makes the `expert_noise` row's noise an AR(1) process per
+// joint, n_t = R n_(t-1) + sqrt(1 - R^2) S e_t (e_t standard normal, n_0 = S e_0): the same
+// standard deviation S (--std) at every step, drifting over about 1 / (1 - R) policy steps
+// instead of changing at every step, as a learner's errors do. 0, the default, is white noise.
 
+#include "cmoe/core/angle.hpp"
 #include "cmoe/sim/benchmark.hpp"
 #include "cmoe/sim/gait_expert.hpp"
 #include "cmoe/sim/kinematic_harness.hpp"
@@ -90,7 +95,8 @@ int usage() {
                "         [--expert-gait NAME=VALUE]... [--expert-smoothing S] [--dump-labels FILE]\n"
                "         [--policy MODEL] [--policy-mix F] [--expert-kind scripted|reactive]\n"
                "         [--expert-label torque|targets] [--expert-label-bandwidth W] [--dump-noisy]\n"
-               "         [--start-pose randomised|nominal] [--obs-noise on|off] [--dump-hidden]\n");
+               "         [--start-pose randomised|nominal] [--obs-noise on|off] [--dump-hidden]\n"
+               "         [--noise-correlation R]\n");
   return 2;
 }
 
@@ -99,7 +105,7 @@ int usage() {
 int main(int argc, char** argv) {
   using namespace cmoe;
   double episodes = 64, max_steps = 500, std_dev = 0.5, seed = 3, difficulty = 0.0, smoothing = 0, lift_wait = 0,
-         policy_mix = 0, label_bw = 0;
+         policy_mix = 0, label_bw = 0, noise_rho = 0;
   ScriptedGaitConfig gait_config = terrain_aware_gait();
   std::string terrain_name = "flat", disturbances = "on", expert_replan = "restart", dump_path, policy_path, expert_kind = "scripted",
               expert_label = "torque", start_pose = "randomised", obs_noise = "on";
@@ -137,6 +143,7 @@ int main(int argc, char** argv) {
     else if (a == "--episodes" && number(episodes)) {}
     else if (a == "--steps" && number(max_steps)) {}
     else if (a == "--std" && number(std_dev)) {}
+    else if (a == "--noise-correlation" && number(noise_rho)) {}
     else if (a == "--seed" && number(seed)) {}
     else if (a == "--difficulty" && number(difficulty)) {}
     else if (a == "-h" || a == "--help") {
@@ -152,11 +159,12 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (!(episodes >= 1 && episodes <= 1e6 && max_steps >= 1 && max_steps <= 1e6 && std_dev >= 0 && std_dev <= 10 &&
-        difficulty >= 0 && difficulty <= 1 && seed >= 0 && policy_mix >= 0 && policy_mix <= 1) ||
+        difficulty >= 0 && difficulty <= 1 && seed >= 0 && policy_mix >= 0 && policy_mix <= 1 && noise_rho >= 0 &&
+        noise_rho < 1) ||
       (disturbances != "on" && disturbances != "off") || (start_pose != "randomised" && start_pose != "nominal") ||
       (obs_noise != "on" && obs_noise != "off") || (dump_hidden && dump_path.empty()) || !expert_replan_from_string(expert_replan, replan) ||
       !gait_kind_from_string(expert_kind, kind) || !expert_label_from_string(expert_label, label)) {
-    std::fprintf(stderr, "--episodes, --steps: >= 1; --std in [0, 10]; --difficulty in [0, 1]; --seed >= 0;"
+    std::fprintf(stderr, "--episodes, --steps: >= 1; --std in [0, 10]; --noise-correlation in [0, 1); --difficulty in [0, 1]; --seed >= 0;"
                          " --policy-mix in [0, 1]; --disturbances: on or off; --expert-replan: restart or continue;"
                          " --expert-kind: scripted or reactive; --expert-label: torque or targets;"
                          " --start-pose: randomised or nominal; --obs-noise: on or off; --dump-hidden: with"
@@ -219,7 +227,7 @@ int main(int argc, char** argv) {
     }
     Rng rng(static_cast<std::uint64_t>(seed) + 1);
     Probe& p = probes[static_cast<std::size_t>(mode)];
-    Vector<double> a = Vector<double>::Zero(12), q(12), qd(12);
+    Vector<double> a = Vector<double>::Zero(12), q(12), qd(12), label_noise = Vector<double>::Zero(12);
     JointCommand held = JointCommand::zeros(12);
     GaitExpert<KinematicHarness> expert(xc);
     Vector<float> obs(task.layout().actor_size), record(task.layout().actor_size + n_hidden + 13), hidden(n_hidden);
@@ -267,8 +275,7 @@ int main(int argc, char** argv) {
                   gains.cast<float>(), static_cast<float>(sim.blend_weight()),
                   static_cast<float>(std::min(1.0, sim.pin_age(0))), static_cast<float>(std::min(1.0, sim.pin_age(1))),
                   tilt[0].cast<float>(), tilt[1].cast<float>(),
-                  static_cast<float>(std::remainder(yaw_wxyz(sim.base_pose().quat_wxyz) - expert.teacher().heading(),
-                                                    2 * 3.14159265358979323846));
+                  static_cast<float>(wrap_to_pi(yaw_wxyz(sim.base_pose().quat_wxyz) - expert.teacher().heading()));
             }
             record << obs, hidden, a.cast<float>(), static_cast<float>(e);
             if (std::fwrite(record.data(), sizeof(float), static_cast<std::size_t>(record.size()), dump.get()) !=
@@ -277,8 +284,18 @@ int main(int argc, char** argv) {
               return 1;
             }
           }
-          if (mode == 5)
+          if (mode == 5 && noise_rho == 0) {
             for (Index i = 0; i < 12; ++i) a(i) += std_dev * rng.normal();
+          } else if (mode == 5) {
+            // AR(1) per joint, of standard deviation std_dev whatever the correlation, each
+            // episode starting from a draw of the stationary distribution
+            const double fresh = std::sqrt(1 - noise_rho * noise_rho);
+            for (Index i = 0; i < 12; ++i) {
+              const double z = std_dev * rng.normal();
+              label_noise(i) = t == 0 ? z : noise_rho * label_noise(i) + fresh * z;
+              a(i) += label_noise(i);
+            }
+          }
           if (mode == 6) {
             obs_batch.col(0) = obs;
             policy(obs_batch, mean);
@@ -333,9 +350,9 @@ int main(int argc, char** argv) {
                 static_cast<long>(p.falls[2]));
   }
   std::printf("(the %s expert, %s labels, took up its plan again %ld and %ld times in %g episodes, without and with"
-              " the noise: %s; label smoothing %.2f, tracking bandwidth %.1f rad/s)\n",
+              " the noise: %s; label smoothing %.2f, tracking bandwidth %.1f rad/s; noise std %.3f, correlation %.2f)\n",
               to_string(xc.gait_kind), to_string(xc.label), static_cast<long>(replans[4]), static_cast<long>(replans[5]), episodes,
-              expert_replan.c_str(), xc.label_smoothing, xc.gait.tracking_bandwidth);
+              expert_replan.c_str(), xc.label_smoothing, xc.gait.tracking_bandwidth, std_dev, noise_rho);
   if (n_modes == 7)
     std::printf("(policy %s, mixed with the labels by %.2f: mse(mean, label) %.4f per step; the expert took up its plan"
                 " again %ld times)\n",

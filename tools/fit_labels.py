@@ -26,6 +26,10 @@ support 2-3, tipping 4-7, zero-moment point 8-9, base velocity 10-12, mass and g
 blend weight 16, pin ages 17-18, soles' tilts 19-22, yaw from the expert's heading 23);
 --before-fall N reports the held-out error apart for the last N records of the episodes that
 ended in a fall (shorter than the probe's --steps T, default 500) and for the rest.
+  /usr/bin/python3 tools/fit_labels.py FILE --falls [--steps T]
+counts, instead of fitting, how the episodes that ended in a fall ended: tipped (the tipping
+displacement over 0.1 m at the last record) forward, back or sideways, or not tipped, and
+whether in double support (fall_kinds).
   /usr/bin/python3 tools/fit_labels.py --check   (the white-part estimate on a known signal)
 """
 import argparse
@@ -75,6 +79,31 @@ def before_fall(episode, steps, n):
         if len(idx) < steps:
             mask[idx[-n:]] = True
     return mask
+
+
+def fall_kinds(episode, hidden, steps, tipped=0.1, last=20):
+    """How the episodes with fewer than `steps` records ended, from a `--dump-hidden` dump's
+    columns at their last records: {kind: count}. A kind is "tipped forward", "tipped back" or
+    "tipped sideways" where the tipping displacement (columns 4-5, world xy, the runway along
+    x) is over `tipped` m at the last record, by its larger component, else "not tipped"; and
+    " in double support" where column 2 is set in over 80 % of the last `last` records."""
+    import numpy as np
+    kinds = {}
+    for e in np.unique(episode):
+        idx = np.flatnonzero(episode == e)
+        if len(idx) >= steps:
+            continue
+        dx, dy = hidden[idx[-1], 4], hidden[idx[-1], 5]
+        if np.hypot(dx, dy) <= tipped:
+            k = "not tipped"
+        elif abs(dy) >= abs(dx):
+            k = "tipped sideways"
+        else:
+            k = "tipped forward" if dx > 0 else "tipped back"
+        if hidden[idx[-last:], 2].mean() > 0.8:
+            k += " in double support"
+        kinds[k] = kinds.get(k, 0) + 1
+    return kinds
 
 
 def white_part(labels, episode):
@@ -141,9 +170,19 @@ def main():
     ap.add_argument("--hidden-columns", default="", help="the hidden columns the hidden fit adds (a,b-c; all by default)")
     ap.add_argument("--before-fall", type=int, default=0,
                     help="also the held-out error apart for the last N records of the episodes that ended in a fall")
-    ap.add_argument("--steps", type=int, default=500, help="the probe's time limit (--steps), for --before-fall")
+    ap.add_argument("--steps", type=int, default=500, help="the probe's time limit (--steps), for --before-fall and --falls")
+    ap.add_argument("--falls", action="store_true", help="only how the episodes that ended in a fall ended (a --dump-hidden dump)")
     a = ap.parse_args()
     obs, labels, episode, hidden = load(a.file, with_hidden=True)
+    if a.falls:
+        if hidden.shape[1] < 24:
+            sys.exit("--falls: needs a --dump-hidden dump")
+        kinds = fall_kinds(episode, hidden, a.steps)
+        n = sum(kinds.values())
+        print(f"{n} of {len(np.unique(episode))} episodes ended before {a.steps} steps:")
+        for k, c in sorted(kinds.items(), key=lambda kc: -kc[1]):
+            print(f"  {c:5d}  {k}")
+        return
     episodes = np.unique(episode)
     held = episodes[int(0.8 * len(episodes)):]
     train = ~np.isin(episode, held)

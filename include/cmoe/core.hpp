@@ -2,8 +2,9 @@
 #pragma once
 
 /// \file
-/// core/: configuration macros, Eigen aliases, Status/Result errors and the seeded Rng.
+/// core/: angles, configuration macros, Eigen aliases, Status/Result errors and the seeded Rng.
 
+#include "cmoe/core/angle.hpp"
 #include "cmoe/core/config.hpp"
 #include "cmoe/core/rng.hpp"
 #include "cmoe/core/sincos.hpp"

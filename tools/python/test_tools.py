@@ -371,6 +371,27 @@ class LabelDumps(unittest.TestCase):
         np.testing.assert_array_equal(fit_labels.before_fall(episode, 6, 1), [0, 0, 0, 0, 1, 0, 0, 1, 1])
         np.testing.assert_array_equal(fit_labels.before_fall(episode, 5, 10), [0, 0, 0, 0, 0, 1, 1, 1, 1])
 
+    def test_fall_kinds_sort_the_short_episodes_by_their_last_records(self):
+        import numpy as np
+        import fit_labels
+        # episodes 0 (4 records: the time limit), 1 (3: tipped forward, single support),
+        # 2 (2: tipped 0.3 m sideways and 0.2 m back, double support), 3 (1: not tipped,
+        # double support)
+        episode = np.array([0, 0, 0, 0, 1, 1, 1, 2, 2, 3])
+        hidden = np.zeros((10, 24))
+        hidden[0, 4] = 1.0  # within an episode that ran to the limit: not counted
+        hidden[6, 4] = 0.15
+        hidden[4:6, 2] = 1.0  # double support in 2 of 3 records: not over 80 %
+        hidden[8, 4:6] = [-0.2, 0.3]
+        hidden[7:9, 2] = 1.0
+        hidden[9, 4] = 0.05
+        hidden[9, 2] = 1.0
+        self.assertEqual(fit_labels.fall_kinds(episode, hidden, 4, last=3),
+                         {"tipped forward": 1, "tipped sideways in double support": 1, "not tipped in double support": 1})
+        self.assertEqual(fit_labels.fall_kinds(episode, hidden, 1), {})
+        hidden[8, 4:6] = [-0.3, 0.2]
+        self.assertEqual(fit_labels.fall_kinds(episode, hidden, 5, last=3)["tipped back in double support"], 1)
+
     def test_truncated_and_mislabelled_dumps_are_refused(self):
         import fit_labels
         with tempfile.TemporaryDirectory() as d:

@@ -33,11 +33,12 @@
 ///                           enables it (reward/reward_set.hpp)
 
 #include "cmoe/core/config.hpp"
+#include "cmoe/core/angle.hpp"
 #include "cmoe/robot/description.hpp"
 #include "cmoe/robot/robot_state.hpp"
 
 #include <algorithm>  // min, max, clamp
-#include <cmath>      // exp, abs, remainder
+#include <cmath>      // exp, abs
 #include <string>     // string
 #include <vector>     // vector
 
@@ -81,7 +82,6 @@ struct RewardParams {
 };
 
 namespace detail {
-inline double wrap_to_pi(double a) noexcept { return std::remainder(a, 2.0 * 3.14159265358979323846); }
 // (one pass over the name, no search per word: this runs for every joint at every step)
 inline bool is_hip_roll_or_yaw(const std::string& n) noexcept {
   const std::size_t L = n.size();
@@ -144,7 +144,7 @@ inline double reward_term(RewardTerm t, const RobotState& s, const RobotDescript
       return std::exp(-e / p.tracking_sigma);
     }
     case RewardTerm::TrackingYaw:
-      return std::exp(-std::abs(detail::wrap_to_pi(s.heading_command - s.heading)));
+      return std::exp(-std::abs(wrap_to_pi(s.heading_command - s.heading)));
     case RewardTerm::LinVelZ: return s.base_lin_vel.z() * s.base_lin_vel.z();
     case RewardTerm::AngVelXY: return s.base_ang_vel.head<2>().squaredNorm();
     case RewardTerm::Orientation: return s.projected_gravity.head<2>().squaredNorm();

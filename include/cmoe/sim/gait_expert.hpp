@@ -62,6 +62,7 @@
 /// so that the label's step-to-step jumps shrink by (1 - s). (It also carries an error of the
 /// executed action into the next label: the labels then bear noise less well.)
 
+#include "cmoe/core/angle.hpp"
 #include "cmoe/core/status.hpp"
 #include "cmoe/core/types.hpp"
 #include "cmoe/robot/description.hpp"
@@ -70,7 +71,7 @@
 #include "cmoe/sim/scripted_gait.hpp"
 
 #include <algorithm>    // clamp
-#include <cmath>        // abs, isfinite, remainder
+#include <cmath>        // abs, isfinite
 #include <string>       // string, to_string
 #include <type_traits>  // is_copy_constructible_v
 
@@ -156,22 +157,18 @@ class GaitExpert {
   void observe(const Sim& sim) {
     if (scratch_.size() != 12) scratch_ = JointCommand::zeros(12);
     const BasePose bp = sim.base_pose();
+    // (false for a NaN yaw)
+    const bool facing = std::abs(wrap_to_pi(yaw_wxyz(bp.quat_wxyz) - gait_.heading())) <= c_.max_heading_error;
     if (gait_.kind() == GaitKind::Reactive) {
       // no plan to leave: only a robot that has turned away from the gait's heading makes it
       // take the heading again
-      const double turned = std::remainder(yaw_wxyz(bp.quat_wxyz) - gait_.heading(), 2 * 3.14159265358979323846);
-      if (!(std::abs(turned) <= c_.max_heading_error)) {
+      if (!facing) {
         gait_.reset(sim);
         ++restarts_;
         ++replans_;
       }
-      gait_.command(sim, scratch_);
-      return;
-    }
-    const Eigen::Vector3d off = gait_.planned_pelvis() - bp.position;
-    if (!(off.norm() <= c_.replan_distance)) {
-      const double turned = std::remainder(yaw_wxyz(bp.quat_wxyz) - gait_.heading(), 2 * 3.14159265358979323846);
-      if (c_.replan == ExpertReplan::Continue && std::abs(turned) <= c_.max_heading_error) {
+    } else if (!((gait_.planned_pelvis() - bp.position).norm() <= c_.replan_distance)) {
+      if (c_.replan == ExpertReplan::Continue && facing) {
         gait_.replan(sim);
       } else {
         gait_.reset(sim);

@@ -24,6 +24,7 @@
 /// Joints are matched to the robot description by name (robot/description.hpp); the adapter's
 /// order may differ.
 
+#include "cmoe/core/angle.hpp"
 #include "cmoe/core/rng.hpp"
 #include "cmoe/core/status.hpp"
 #include "cmoe/core/types.hpp"
@@ -544,7 +545,7 @@ class LocomotionTask {
     st_.heading_command = heading + ep_.yaw;
   }
   void update_heading_command() {
-    const double e = std::remainder(st_.heading_command - st_.heading, 2.0 * 3.14159265358979323846);
+    const double e = wrap_to_pi(st_.heading_command - st_.heading);
     st_.command.z() = std::clamp(c_.commands.heading_gain * e, -c_.commands.yaw_rate_limit, c_.commands.yaw_rate_limit);
   }
 
