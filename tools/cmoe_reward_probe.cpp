@@ -285,6 +285,7 @@ int main(int argc, char** argv) {
             }
           }
           if (mode == 5 && noise_rho == 0) {
+            // (one multiply-add per joint, as before the correlation: the same draws and rounding)
             for (Index i = 0; i < 12; ++i) a(i) += std_dev * rng.normal();
           } else if (mode == 5) {
             // AR(1) per joint, of standard deviation std_dev whatever the correlation, each

@@ -70,7 +70,6 @@ def before_fall(episode, steps, n):
     """Mask of the records among the last n of every episode with fewer than `steps` records:
     the probe's episodes end at its time limit (`--steps`) or by a termination, so the shorter
     ones ended in a fall, and their last records are the states from which the expert fell."""
-    import numpy as np
     mask = np.zeros(len(episode), dtype=bool)
     if n <= 0:
         return mask
@@ -87,7 +86,6 @@ def fall_kinds(episode, hidden, steps, tipped=0.1, last=20):
     "tipped sideways" where the tipping displacement (columns 4-5, world xy, the runway along
     x) is over `tipped` m at the last record, by its larger component, else "not tipped"; and
     " in double support" where column 2 is set in over 80 % of the last `last` records."""
-    import numpy as np
     kinds = {}
     for e in np.unique(episode):
         idx = np.flatnonzero(episode == e)
@@ -206,6 +204,7 @@ def main():
             if not cols or any(c < 0 or c >= hidden.shape[1] for c in cols):
                 sys.exit(f"--hidden-columns: columns in [0, {hidden.shape[1] - 1}]")
         inputs["hidden"] = ("the whole observation and the hidden state", np.concatenate([obs, hidden[:, cols]], 1))
+    near = before_fall(episode, a.steps, a.before_fall)[~train]
     for key in a.inputs.split(","):
         if key not in inputs:
             sys.exit(f"--inputs: unknown '{key}' (frame, full; hidden with a --dump-hidden dump)")
@@ -214,7 +213,6 @@ def main():
         print(f"MLP 256-128 on {name} ({x.shape[1]}), {a.epochs} epochs: training mse {t:.4f}, held out {v:.4f}"
               f" ({v / var.mean():.2f} of the variance)")
         if a.before_fall > 0:
-            near = before_fall(episode, a.steps, a.before_fall)[~train]
             print(f"  held out, the last {a.before_fall} records before a fall ({near.mean():.3f} of them): "
                   f"{sq[near].mean() if near.any() else float('nan'):.4f}; the rest: {sq[~near].mean():.4f}")
 

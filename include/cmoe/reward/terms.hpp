@@ -32,8 +32,8 @@
 ///   feet_edge               number of feet in (filtered) contact on the edge mask, where the rule
 ///                           enables it (reward/reward_set.hpp)
 
-#include "cmoe/core/config.hpp"
 #include "cmoe/core/angle.hpp"
+#include "cmoe/core/config.hpp"
 #include "cmoe/robot/description.hpp"
 #include "cmoe/robot/robot_state.hpp"
 
