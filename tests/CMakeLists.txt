@@ -411,6 +411,30 @@ if(TARGET cmoe_train)
                        tool_cmoe_train_bad_replan tool_cmoe_train_bad_expert_kind tool_cmoe_train_bad_expert_label
                        tool_cmoe_train_bad_label_bandwidth tool_cmoe_train_bad_start_pose tool_cmoe_train_bad_hold tool_cmoe_train_bad_lift_wait
                        tool_cmoe_train_bad_harness_name tool_cmoe_train_bad_harness_value PROPERTIES WILL_FAIL TRUE)
+  # a new run from a model file's networks: the std set, the first iteration a value warm-up
+  # (the learning rate stays where it started: the 11th column; the std the 12th), both in the
+  # metadata
+  add_test(NAME tool_cmoe_train_init_model
+           COMMAND cmoe_train --init-model ${_train}/a/model.cmoe --iterations 2 --envs 8 --steps 4 --critic-warmup 1
+                   --set-std 0.3 --fixed-std --out ${_train}/h)
+  set_tests_properties(tool_cmoe_train_init_model PROPERTIES FIXTURES_REQUIRED train_a FIXTURES_SETUP train_h)
+  add_test(NAME tool_cmoe_train_init_model_log COMMAND ${CMAKE_COMMAND} -E cat ${_train}/h/log.csv)
+  set_tests_properties(tool_cmoe_train_init_model_log PROPERTIES FIXTURES_REQUIRED train_h
+                       PASS_REGULAR_EXPRESSION "\n1,[^,\n]*,[^,\n]*,[^,\n]*,[^,\n]*,[^,\n]*,[^,\n]*,[^,\n]*,[^,\n]*,[^,\n]*,0\\.001,0\\.3,")
+  add_test(NAME tool_cmoe_train_init_model_warmup_metadata COMMAND cmoe_inspect ${_train}/h/model.cmoe)
+  set_tests_properties(tool_cmoe_train_init_model_warmup_metadata PROPERTIES FIXTURES_REQUIRED train_h
+                       PASS_REGULAR_EXPRESSION "\"critic_warmup\": *1(\\.0)?,")
+  add_test(NAME tool_cmoe_train_init_model_std_metadata COMMAND cmoe_inspect ${_train}/h/model.cmoe)
+  set_tests_properties(tool_cmoe_train_init_model_std_metadata PROPERTIES FIXTURES_REQUIRED train_h
+                       PASS_REGULAR_EXPRESSION "\"set_std\": *0\\.3")
+  add_test(NAME tool_cmoe_train_set_std_without_model COMMAND cmoe_train --set-std 0.3 --out ${_train}/d)
+  add_test(NAME tool_cmoe_train_resume_and_init_model
+           COMMAND cmoe_train --resume ${_train}/a/checkpoint.cmoe --init-model ${_train}/a/model.cmoe --out ${_train}/d)
+  add_test(NAME tool_cmoe_train_bad_critic_warmup COMMAND cmoe_train --critic-warmup 1.5 --out ${_train}/d)
+  add_test(NAME tool_cmoe_train_missing_init_model COMMAND cmoe_train --init-model ${_train}/none.cmoe --out ${_train}/d)
+  set_tests_properties(tool_cmoe_train_set_std_without_model tool_cmoe_train_resume_and_init_model
+                       tool_cmoe_train_bad_critic_warmup tool_cmoe_train_missing_init_model PROPERTIES WILL_FAIL TRUE)
+  set_tests_properties(tool_cmoe_train_resume_and_init_model PROPERTIES FIXTURES_REQUIRED train_a)
   # imitation of the scripted gait: the log's weight holds for --imitation-hold iterations, then
   # falls to 0 at --imitation-iterations (2, 2, then 1 half-way from 1 to 3; the expert mixed
   # into every action, its share on its own schedule, keeping its phase when it takes up a plan

@@ -17,6 +17,7 @@
 //              [--expert-kind scripted|reactive]
 //              [--harness NAME=VALUE]... [--expert-gait NAME=VALUE]... [--expert-observed executed|policy]
 //              [--expert-smoothing S] [--imitation-replay N] [--imitation-replay-steps K]
+//              [--init-model MODEL] [--critic-warmup K] [--set-std X]
 //
 // --size small (the default) is the configuration for a 2-core machine (see small_config);
 // --size official is the authors' sizes and settings. The flags after --quiet override either.
@@ -69,6 +70,14 @@
 // imitation loss alone per iteration on minibatches drawn from them (PpoConfig::
 // imitation_replay); the replay's mean loss is the log's replay_loss. A resumed run starts
 // with an empty buffer.
+// --init-model MODEL starts a new run (iteration 0, fresh optimisers and environments) from
+// the networks of a model file, e.g. a policy fitted to demonstrations by tools/fit_policy.py;
+// the variant and sizes are the file's. --critic-warmup K: the iterations before iteration K (counted from the run's first, as the
+// schedules above) train the critics alone (PpoConfig::train_policy; the policy acts and keeps
+// its parameters), so that PPO's first advantages come from a critic that knows the policy;
+// for a policy started with --init-model. --set-std X sets the action std of every joint of the
+// loaded model (--init-model or --resume) to X (a fitted policy keeps the std of the model it
+// was fitted from).
 //
 // Writes DIR/log.csv (one row per iteration: the reward, the terrain level and the update's
 // losses, for tools/plot_analysis.py --training), DIR/checkpoint.cmoe every K iterations and at
@@ -123,7 +132,8 @@ int usage() {
                "         [--start-pose randomised|nominal]\n"
                "         [--expert-kind scripted|reactive] [--expert-label torque|targets] [--expert-label-bandwidth W]\n"
                "         [--harness NAME=VALUE]... [--expert-gait NAME=VALUE]... [--expert-observed executed|policy]\n"
-               "         [--expert-smoothing S] [--imitation-replay N] [--imitation-replay-steps K]\n");
+               "         [--expert-smoothing S] [--imitation-replay N] [--imitation-replay-steps K]\n"
+               "         [--init-model MODEL] [--critic-warmup K] [--set-std X]\n");
   return 2;
 }
 
@@ -175,7 +185,7 @@ std::string duration(double s) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string variant_name = "cmoe", size = "small", out = "train", resume;
+  std::string variant_name = "cmoe", size = "small", out = "train", resume, init_model;
   std::string schedule = "adaptive", latent, positive, commands = "mixed", disturbances = "on", expert_mix = "environments",
               start_pose = "randomised";
   std::string expert_replan = "restart", expert_observed = "executed", expert_kind = "scripted", expert_label = "torque";
@@ -186,7 +196,7 @@ int main(int argc, char** argv) {
   const double unset = std::numeric_limits<double>::quiet_NaN();
   double init_std = unset, epochs = unset, lr = unset, imitation = 0, imitation_iterations = unset, expert_share = 0, entropy_coef = unset;
   double expert_iterations = unset, imitation_hold = 0, lift_wait = 0, label_smoothing = 0, replay = 0, replay_steps = 0,
-         label_bandwidth = 0;
+         label_bandwidth = 0, critic_warmup = 0, set_std = unset;
   std::vector<cmoe::Index> actor_hidden, critic_hidden;
   std::vector<std::pair<cmoe::RewardTerm, double>> reward_weights;  // --reward, in order
   bool quiet = false, fixed_std = false;
@@ -205,6 +215,7 @@ int main(int argc, char** argv) {
     else if (a == "--size" && i + 1 < argc) size = argv[++i];
     else if (a == "--out" && i + 1 < argc) out = argv[++i];
     else if (a == "--resume" && i + 1 < argc) resume = argv[++i];
+    else if (a == "--init-model" && i + 1 < argc) init_model = argv[++i];
     else if (a == "--quiet") quiet = true;
     else if (a == "--fixed-std") fixed_std = true;
     else if (a == "--only-positive-rewards" && i + 1 < argc) positive = argv[++i];
@@ -253,6 +264,8 @@ int main(int argc, char** argv) {
     else if (a == "--expert-smoothing" && number(label_smoothing)) {}
     else if (a == "--imitation-replay" && number(replay)) {}
     else if (a == "--imitation-replay-steps" && number(replay_steps)) {}
+    else if (a == "--critic-warmup" && number(critic_warmup)) {}
+    else if (a == "--set-std" && number(set_std)) {}
     else if (a == "--expert-lift-wait" && number(lift_wait)) {
       expert_gait.lift_wait = lift_wait;
       gait_overrides["lift_wait"] = lift_wait;
@@ -322,11 +335,19 @@ int main(int argc, char** argv) {
                          " with --imitation; --expert-mix: environments or actions; --expert-replan: continue or restart; --expert-kind: scripted or reactive; --expert-label: torque or targets; --expert-observed: executed or policy; --commands: mixed or forward; --disturbances: on or off; --start-pose: randomised or nominal\n");
     return 2;
   }
+  if (!(critic_warmup >= 0 && critic_warmup <= 1e7 && critic_warmup == std::floor(critic_warmup)) ||
+      (!std::isnan(set_std) && !(set_std > 0 && set_std < 100 && !(resume.empty() && init_model.empty()))) ||
+      (!resume.empty() && !init_model.empty())) {
+    std::fprintf(stderr, "--critic-warmup: a whole number of iterations >= 0; --set-std: in (0, 100), with --resume or --init-model;"
+                         " --resume and --init-model: not both\n");
+    return 2;
+  }
   const bool only_positive = positive == "on";
   // the model: fresh, or the checkpoint's
   cmoe::Rng rng(static_cast<std::uint64_t>(seed));
   cmoe::ActorCritic<float> model;
-  if (resume.empty()) {
+  const std::string& model_file = resume.empty() ? init_model : resume;
+  if (model_file.empty()) {
     cmoe::ActorCriticConfig mc = small ? small_config(variant) : cmoe::official_config(variant);
     mc.init_std = init_std;
     if (!actor_hidden.empty()) mc.actor_hidden = actor_hidden;
@@ -337,12 +358,14 @@ int main(int argc, char** argv) {
     }
     model = cmoe::make_actor_critic<float>(mc, rng);
   } else {
-    auto m = cmoe::io::load_model<cmoe::ActorCritic<float>>(resume);
+    auto m = cmoe::io::load_model<cmoe::ActorCritic<float>>(model_file);
     if (!m) {
       std::fprintf(stderr, "%s\n", m.error().message().c_str());
       return 1;
     }
     model = std::move(m).value();
+    variant_name = cmoe::to_string(model.config.variant);  // (the file's, whatever --variant said)
+    if (!std::isnan(set_std)) model.std.setConstant(static_cast<float>(set_std));
   }
   // the environments
   cmoe::SimVecEnvConfig ec;
@@ -424,6 +447,7 @@ int main(int argc, char** argv) {
                {"expert_label_bandwidth", label_bandwidth}, {"expert_lift_wait", expert_gait.lift_wait}, {"expert_gait", gait_overrides},
                {"expert_observed", cmoe::to_string(observed)}, {"expert_label_smoothing", label_smoothing},
                {"imitation_replay", pc.imitation_replay}, {"imitation_replay_steps", pc.imitation_replay_steps},
+               {"init_model", init_model}, {"critic_warmup", critic_warmup}, {"set_std", std::isnan(set_std) ? nlohmann::json() : nlohmann::json(set_std)},
                {"harness", harness_overrides},
                {"commands", commands}, {"disturbances", disturbances},
                {"start_pose", start_pose}};
@@ -475,6 +499,7 @@ int main(int argc, char** argv) {
       (void)runner.value().set_imitation_coef(coef);
       (void)runner.value().set_expert_share(share_at(i), mix);
     }
+    runner.value().ppo().set_train_policy(static_cast<double>(i) >= critic_warmup);
     const cmoe::IterationStats it = runner.value().iterate(rng);
     if (!it.update.status.ok()) std::fprintf(stderr, "\niteration %ld: %s\n", static_cast<long>(i), it.update.status.message().c_str());
     const double level = env.value()->mean_level();

@@ -12,11 +12,17 @@ the model with the fitted policy, for cmoe_benchmark, cmoe_reward_probe --policy
 round. A tenth of the episodes (drawn by --seed) is held out.
 
   /usr/bin/python3 tools/fit_policy.py MODEL DUMP[,DUMP...] OUT [--epochs N] [--batch B] [--lr X] [--seed S]
-                                        [--drop-before-fall N [--steps T]]
+                                        [--drop-before-fall N [--steps T]] [--ignore-last-action]
 
 --drop-before-fall N leaves out of the fit (and of the held-out error) the last N records of
 every episode that ended in a fall, before the probe's time limit of T steps (`--steps`,
 default 500): the states from which the expert itself fell, whose labels do not walk.
+
+--ignore-last-action keeps the fitted networks (the actors and the gate) blind to the last
+action of the current frame: their first layers' weights on those entries are zero at the start
+and after every step. Labels that change little from one step to the next are fitted well by
+copying the last action, which does not walk once the policy drives (behaviour cloning's
+copycat problem); the history still reaches them through the state estimator's latent.
 
 DAgger, one round: cmoe_reward_probe --policy M_k --dump-labels D_k, then
 fit_policy.py M_k D_0,...,D_k M_{k+1} (docs/results.md). Prints the training and held-out mse
@@ -46,6 +52,7 @@ def main():
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--drop-before-fall", type=int, default=0)
     ap.add_argument("--steps", type=int, default=500)
+    ap.add_argument("--ignore-last-action", action="store_true")
     a = ap.parse_args()
     if not (a.epochs >= 1 and a.batch >= 1 and np.isfinite(a.lr) and a.lr > 0 and a.drop_before_fall >= 0 and a.steps >= 1):
         sys.exit("--epochs, --batch, --steps: >= 1; --lr: > 0; --drop-before-fall: >= 0")
@@ -95,6 +102,22 @@ def main():
         params = list(model.actor.parameters())
     else:
         params = list(model.gating_network.parameters()) + [p for ex in model.experts for p in ex.actor.parameters()]
+    blind = []  # (first-layer weight, columns) kept at zero
+    if a.ignore_last_action:
+        frame = model.frame
+        n_act = model.config["observation"]["n_actions"]
+        cols = slice(frame - n_act, frame)  # the frame ends with the last action
+        nets = [model.actor] if model.variant == "base" else [model.gating_network] + [ex.actor for ex in model.experts]
+        for net in nets:
+            layer = next(m for m in net.modules() if isinstance(m, torch.nn.Linear))
+            blind.append((layer.weight, cols))
+
+    def blind_out():
+        with torch.no_grad():
+            for w, cols in blind:
+                w[:, cols] = 0
+
+    blind_out()
     opt = torch.optim.Adam(params, a.lr)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, a.epochs)
 
@@ -118,12 +141,15 @@ def main():
             opt.zero_grad()
             loss.backward()
             opt.step()
+            blind_out()
         sched.step()
         t, v = errors()
         print(f"epoch {ep + 1}: training mse {t:.4f}, held out {v:.4f}", flush=True)
     meta = dict(meta or {})
     meta["fitted_by"] = "tools/fit_policy.py"
     meta["fitted_on"] = [os.path.basename(p) for p in a.dumps.split(",")]
+    if a.ignore_last_action:
+        meta["fitted_ignoring_last_action"] = True
     cmoe_file.write_model(a.out, kind, config, model.state_dict(), meta)
     print(f"wrote {a.out}")
     return 0 if t < t0 else 1

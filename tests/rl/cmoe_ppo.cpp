@@ -217,6 +217,49 @@ TEST_CASE("the update only moves what it should") {
     }
 }
 
+TEST_CASE("a value warm-up moves the critics alone and lowers the value loss") {
+  for (const char* variant : {"cmoe", "base"}) {
+    INFO("variant " << std::string(variant));
+    const Json& c = golden("ppo.json")["update"][variant];
+    ActorCritic<double> m = fixture_model_double(c["config"]);
+    const ActorCritic<double> before = m;
+    const RolloutStorage<double> st = storage_from(m, c);
+    PpoConfig cfg = config_from(c);
+    cfg.train_policy = false;
+    cfg.clipped_value_loss = false;  // (the clipped loss holds the values within the clip of the stored ones)
+    CmoePpo<double> ppo(m, cfg, st.size());
+    const FixtureNoise<double> noise(c["noise"]);
+    const auto perm = c["permutation"].get<std::vector<Index>>();
+    const PpoUpdateStats first = ppo.update(m, st, perm, noise.source());
+    REQUIRE(first.status.ok());
+    auto now = tensors(m);
+    auto old = tensors(const_cast<ActorCritic<double>&>(before));
+    int critics = 0;
+    for (std::size_t i = 0; i < now.size(); ++i) {
+      INFO("parameter " << now[i].name);
+      const bool critic = now[i].name.rfind("critic.", 0) == 0 || now[i].name.find(".critic.") != std::string::npos;
+      const bool moved = !(now[i].flat() - old[i].flat()).isZero(0.0);
+      CHECK(moved == critic);
+      critics += critic ? 1 : 0;
+    }
+    CHECK(critics >= 2);
+    CHECK(ppo.optimizer().step_count() == 0);
+    CHECK(ppo.critic_optimizer().step_count() == cfg.n_epochs * cfg.n_minibatches);
+    CHECK(ppo.state_estimator_optimizer().step_count() == 0);
+    CHECK(ppo.learning_rate() == cfg.learning_rate);  // the KL adapts nothing
+    // the same returns again and again: the critics fit them
+    PpoUpdateStats last = first;
+    for (int u = 0; u < 30; ++u) last = ppo.update(m, st, perm, noise.source());
+    CHECK(last.value_loss < 0.5 * first.value_loss);
+    // and training the policy again moves the rest
+    ppo.set_train_policy(true);
+    const ActorCritic<double> warmed = m;
+    ppo.update(m, st, perm, noise.source());
+    CHECK(ppo.optimizer().step_count() == cfg.n_epochs * cfg.n_minibatches);
+    CHECK(m.std != warmed.std);
+  }
+}
+
 TEST_CASE("an update drawn from an Rng is reproducible and reports per-expert gate weights") {
   const Json& c = golden("ppo.json")["update"]["cmoe"];
   ActorCritic<float> a = fixture_model(c["config"]);

@@ -27,6 +27,10 @@
 /// A minibatch whose loss or gradient is not finite takes no main step (counted in
 /// `n_skipped`, reported in `status`) instead of spreading NaN into the parameters.
 ///
+/// With `train_policy` false (a value warm-up, PpoConfig) every minibatch takes step 1 and then
+/// one step of value_coef L_V alone on the critics, with their own Adam at the learning rate
+/// as it stands: no KL adaptation, no estimator or contrastive step, nothing else moves.
+///
 /// With `imitation_replay` (DAgger's aggregated data set, PpoConfig), after the epochs the
 /// update appends its samples' actor observations and labels to the trainer's ring buffer and
 /// takes `imitation_replay_steps` more steps of imitation_coef mse(mu, label) alone
@@ -113,6 +117,14 @@ TensorList<T> policy_tensors(const TensorList<T>& all) {
     if (!is_estimator_tensor(t.name) && !is_dead_tensor(t.name)) out.push_back(t);
   return out;
 }
+/// The critics' parameters (Base's `critic.*`, the experts' `experts.i.critic.*`).
+template <class T>
+TensorList<T> critic_tensors(const TensorList<T>& all) {
+  TensorList<T> out;
+  for (const auto& t : all)
+    if (t.name.rfind("critic.", 0) == 0 || t.name.find(".critic.") != std::string::npos) out.push_back(t);
+  return out;
+}
 template <class S>
 void gather_columns(const Matrix<S>& src, const Index* idx, Index n, Matrix<S>& dst) noexcept {
   for (Index j = 0; j < n; ++j) dst.col(j) = src.col(idx[j]);
@@ -157,6 +169,7 @@ class CmoePpo {
     main.lr = est.lr = lr_;
     grad_ = ActorCriticGrad<S>(model);
     adam_ = Adam<S>(detail::policy_tensors(tensors(m)), main);
+    critic_adam_ = Adam<S>(detail::critic_tensors(tensors(m)), main);
     se_grad_ = StateEstimatorGrad<S>(model.state_estimator);
     se_adam_ = Adam<S>(tensors(m.state_estimator), est);
     if (model.config.has_terrain_estimator()) {
@@ -189,12 +202,16 @@ class CmoePpo {
   void set_imitation_coef(double c) noexcept {
     if (std::isfinite(c) && c >= 0) config_.imitation_coef = c;
   }
+  /// Whether the next updates train the policy or the critics alone (PpoConfig::train_policy).
+  void set_train_policy(bool on) noexcept { config_.train_policy = on; }
   Index batch_size() const noexcept { return batch_; }
   Index minibatch_size() const noexcept { return mb_; }
   std::int64_t updates() const noexcept { return updates_; }  ///< updates done
   /// Sets the update counter (when restoring a checkpoint: it gates the prototypes' freeze).
   void set_updates(std::int64_t n) noexcept { updates_ = n; }
   Adam<S>& optimizer() noexcept { return adam_; }
+  /// The critics' own optimiser, which steps where the policy is not trained (train_policy).
+  const Adam<S>& critic_optimizer() const noexcept { return critic_adam_; }
   /// The replay buffer (imitation_replay > 0): its samples, oldest first once it has wrapped
   /// round (column i of the observations goes with column i of the labels).
   Index replay_size() const noexcept { return replay_count_; }
@@ -289,6 +306,11 @@ class CmoePpo {
     const Index B = mb_;
     auto params = detail::policy_tensors(tensors(m));
     auto grads = detail::policy_tensors(tensors(grad_));
+    const bool policy = c.train_policy;  // false: the critics alone (a value warm-up)
+    if (!policy) {
+      params = detail::critic_tensors(params);
+      grads = detail::critic_tensors(grads);
+    }
     auto se_params = tensors(m.state_estimator);
     auto se_grads = tensors(se_grad_);
     TensorList<S> te_params, te_grads;
@@ -335,19 +357,22 @@ class CmoePpo {
         // 2. learning rate from the KL to the acting policy
         gaussian_kl<S>(old_mu_, old_sigma_, mu, sigma, kl_);
         const double kl_mean = kl_.template cast<double>().mean();
-        lr_ = adapt_learning_rate(lr_, kl_mean, c);
+        if (policy) lr_ = adapt_learning_rate(lr_, kl_mean, c);
 
         // 3. the estimators, each with its own optimiser
-        noise(LatentDraw::StateEstimator, epoch, k, eps_state_);
-        set_zero(se_grad_);
-        const StateEstimatorLoss se = state_estimator_loss(
-            m.state_estimator, ws_.state, obs_.topRows(L.history_size),
-            critic_.middleRows(L.critic_velocity_offset, m.state_estimator.n_velocity()),
-            next_critic_.middleRows(L.next_target_offset, L.next_target_size), eps_state_,
-            c.kld_weight, &se_grad_);
-        estimator_step(se_adam_, se_params, se_grads, se.total, stats);
+        StateEstimatorLoss se;
+        if (policy) {
+          noise(LatentDraw::StateEstimator, epoch, k, eps_state_);
+          set_zero(se_grad_);
+          se = state_estimator_loss(
+              m.state_estimator, ws_.state, obs_.topRows(L.history_size),
+              critic_.middleRows(L.critic_velocity_offset, m.state_estimator.n_velocity()),
+              next_critic_.middleRows(L.next_target_offset, L.next_target_size), eps_state_,
+              c.kld_weight, &se_grad_);
+          estimator_step(se_adam_, se_params, se_grads, se.total, stats);
+        }
         double te_loss = 0.0;
-        if (has_te) {
+        if (has_te && policy) {
           set_zero(te_grad_);
           const auto heights = obs_.middleRows(L.heights_offset, L.n_heights);
           const auto truth = critic_.middleRows(L.critic_heights_offset, L.n_heights);
@@ -360,7 +385,7 @@ class CmoePpo {
         // 4. - 5. the main loss and its gradient
         set_zero(grad_);
         double c_loss = 0.0;
-        if (has_c) {
+        if (has_c && policy) {
           normalize_prototypes(m.contrastive);
           ContrastiveOptions co = c.contrastive;
           co.train_prototypes =
@@ -383,31 +408,35 @@ class CmoePpo {
             value_loss<S>(value, old_value_, returns_, c.clip, c.clipped_value_loss, &d_value_row);
         const double entropy_mean = entropy_.template cast<double>().mean();
         const double im_loss = imitate ? mse<S>(mu, expert_) : 0.0;
-        const double total = surr.loss + c.value_coef * v_loss + c.contrastive_coef * c_loss -
-                             c.entropy_coef * entropy_mean + c.imitation_coef * im_loss;
+        const double total = policy ? surr.loss + c.value_coef * v_loss + c.contrastive_coef * c_loss -
+                                          c.entropy_coef * entropy_mean + c.imitation_coef * im_loss
+                                    : c.value_coef * v_loss;
 
-        // logp -> mu, std; entropy -> std
-        gaussian_log_prob_backward<S>(mu, sigma, actions_, Eigen::Map<const Vector<S>>(d_logp_.data(), B),
-                                      d_mu_, d_sigma_);
-        d_entropy_.setConstant(static_cast<S>(-c.entropy_coef / static_cast<double>(B)));
-        gaussian_entropy_backward<S>(sigma, d_entropy_, d_sigma_entropy_);
-        if (c.learn_std) {
-          grad_.std += d_sigma_ + d_sigma_entropy_;
-        } else {
-          grad_.std.setZero();
+        if (policy) {
+          // logp -> mu, std; entropy -> std
+          gaussian_log_prob_backward<S>(mu, sigma, actions_, Eigen::Map<const Vector<S>>(d_logp_.data(), B),
+                                        d_mu_, d_sigma_);
+          d_entropy_.setConstant(static_cast<S>(-c.entropy_coef / static_cast<double>(B)));
+          gaussian_entropy_backward<S>(sigma, d_entropy_, d_sigma_entropy_);
+          if (c.learn_std) {
+            grad_.std += d_sigma_ + d_sigma_entropy_;
+          } else {
+            grad_.std.setZero();
+          }
+          if (imitate) {
+            mse_backward<S>(mu, expert_, d_imitation_, static_cast<S>(c.imitation_coef));
+            d_mu_ += d_imitation_;
+          }
+          actor_backward(m, ws_, d_mu_, grad_);
         }
-        if (imitate) {
-          mse_backward<S>(mu, expert_, d_imitation_, static_cast<S>(c.imitation_coef));
-          d_mu_ += d_imitation_;
-        }
-        actor_backward(m, ws_, d_mu_, grad_);
         d_value_ *= static_cast<S>(c.value_coef);
         critic_backward(m, ws_, d_value_, grad_);
 
         const double norm = clip_grad_norm(grads, c.max_grad_norm);
         if (std::isfinite(total) && std::isfinite(norm)) {
-          adam_.options.lr = lr_;
-          adam_.step(params, grads);
+          Adam<S>& opt = policy ? adam_ : critic_adam_;
+          opt.options.lr = lr_;
+          opt.step(params, grads);
         } else {
           ++stats.n_skipped;
           if (stats.status.ok())
@@ -460,7 +489,7 @@ class CmoePpo {
       replay_count_ = std::min(replay_count_ + 1, cap);
     }
     stats.replay_samples = replay_count_;
-    if (replay_count_ == 0) return;
+    if (replay_count_ == 0 || !c.train_policy) return;  // (a value warm-up only fills the buffer)
     auto params = detail::policy_tensors(tensors(m));
     auto grads = detail::policy_tensors(tensors(grad_));
     double loss_sum = 0;
@@ -512,6 +541,7 @@ class CmoePpo {
   std::int64_t updates_ = 0;
   ActorCriticGrad<S> grad_;
   Adam<S> adam_;
+  Adam<S> critic_adam_;  ///< the critics alone (train_policy false)
   StateEstimatorGrad<S> se_grad_;
   Adam<S> se_adam_;
   TerrainEstimatorGrad<S> te_grad_;

@@ -28,6 +28,7 @@
 /// disturbance and the noise-free heights. `context_reach_policy(variant)` gives small networks
 /// of every variant for it.
 
+#include "cmoe/core/angle.hpp"
 #include "cmoe/core/config.hpp"
 #include "cmoe/core/rng.hpp"
 #include "cmoe/core/status.hpp"
@@ -234,7 +235,7 @@ class ContextReach final : public VecEnv<S> {
       s.command[i] = rng.uniform(-1.0, 1.0);
       s.d[i] = rng.uniform(-c_.disturbance, c_.disturbance);
     }
-    const double angle = 2.0 * 3.14159265358979323846 * static_cast<double>(s.context) /
+    const double angle = 2.0 * kPi * static_cast<double>(s.context) /
                          static_cast<double>(c_.n_contexts);
     const double cs = std::cos(angle), sn = std::sin(angle);
     s.target[0] = cs * s.command[0] - sn * s.command[1];

@@ -67,6 +67,13 @@ struct PpoConfig {
   /// Whether the update trains the action std (false: it keeps its value, e.g. a small std
   /// while imitating an expert that exploration noise would topple).
   bool learn_std = true;
+  /// Whether the update trains the policy (false: a value warm-up. Each minibatch then takes
+  /// one step of value_coef L_V alone on the critics, with an Adam of their own at the current
+  /// learning rate, which the KL does not adapt; the actors, the gate, the std, the
+  /// estimators and the prototypes keep their values bit for bit. For a policy fitted to
+  /// demonstrations whose critic does not know it yet: PPO's first advantages would come from
+  /// that critic. The critics' Adam is not part of a checkpoint.)
+  bool train_policy = true;
   double max_grad_norm = 1.0;      ///< global norm of the main step
   bool clipped_value_loss = true;  ///< use_clipped_value_loss
   bool normalize_advantages = true;  ///< over the whole batch (rsl_rl v1)

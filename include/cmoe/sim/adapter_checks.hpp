@@ -18,6 +18,7 @@
 ///   robustness a malformed command (wrong sizes, NaN) is ignored: outputs stay finite
 ///   determinism the same reset and commands give the same trajectory
 
+#include "cmoe/core/angle.hpp"
 #include "cmoe/core/status.hpp"
 #include "cmoe/core/types.hpp"
 #include "cmoe/robot/description.hpp"
@@ -155,7 +156,7 @@ Status check_adapter(A& a, const RobotDescription& r, const AdapterCheckOptions&
   BasePose prev = a.base_pose();
   for (Index s = 0; s < 100; ++s) {
     Vector<double> qs = q0;
-    const double u = 0.1 * std::sin(3.14159265358979323846 * static_cast<double>(s) / 100.0);
+    const double u = 0.1 * std::sin(kPi * static_cast<double>(s) / 100.0);
     for (Index i = 0; i < n; ++i) {
       const std::string& name = r.joints[static_cast<std::size_t>(i)].name;
       if (name.find("hip_pitch") != std::string::npos) qs(i) -= u;

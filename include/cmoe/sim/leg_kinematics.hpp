@@ -13,6 +13,7 @@
 /// G1 URDF: 0.792 and 0.784). Positive pitch swings the foot backwards (-x), positive knee
 /// folds the shank backwards, positive roll moves the foot towards +y.
 
+#include "cmoe/core/angle.hpp"
 #include "cmoe/core/sincos.hpp"
 #include "cmoe/core/types.hpp"
 #include "cmoe/robot/description.hpp"
@@ -161,7 +162,7 @@ inline void leg_inverse_kinematics_sagittal(const LegGeometry& g, double foot_x,
   r = std::clamp(r, std::abs(a - b) + 1e-6, a + b - 1e-6);
   // knee angle: law of cosines, positive folds backwards
   const double cos_k = std::clamp((a * a + b * b - r * r) / (2 * a * b), -1.0, 1.0);
-  const double knee = 3.14159265358979323846 - std::acos(cos_k);
+  const double knee = kPi - std::acos(cos_k);
   // the direction of the hip-to-ankle line, as a pitch: R_y(t)(0,0,-1) = (-sin t, 0, -cos t)
   const double line = std::atan2(-hx, -hz);
   const double cos_alpha = std::clamp((a * a + r * r - b * b) / (2 * a * r), -1.0, 1.0);

@@ -24,6 +24,7 @@
 /// amplitude U(0.01, 0.01 + 0.02 d) m, smoothed over 4 cells) is added unless turned off.
 /// `TerrainFeatures` reports what was built, so tests and benchmarks can check it.
 
+#include "cmoe/core/angle.hpp"
 #include "cmoe/core/config.hpp"
 #include "cmoe/core/rng.hpp"
 #include "cmoe/core/status.hpp"
@@ -187,7 +188,7 @@ inline Terrain generate_terrain(const TerrainFeatures& features, const TerrainTi
     case TerrainType::Flat: break;
     case TerrainType::Slope: {
       // up, a 1 m top, down; each ramp 40 % of what follows the platform
-      const double g = std::tan(f.slope_deg * 3.14159265358979323846 / 180.0);
+      const double g = std::tan(f.slope_deg * kPi / 180.0);
       const double ramp = 0.4 * (L - x0 - 1.0);
       for (Index i = 0; i < h.nx(); ++i) {
         const double x = (static_cast<double>(i) + 0.5) * hs;
