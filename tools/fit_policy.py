@@ -104,9 +104,10 @@ def main():
         params = list(model.gating_network.parameters()) + [p for ex in model.experts for p in ex.actor.parameters()]
     blind = []  # (first-layer weight, columns) kept at zero
     if a.ignore_last_action:
-        frame = model.frame
-        n_act = model.config["observation"]["n_actions"]
-        cols = slice(frame - n_act, frame)  # the frame ends with the last action
+        last = [t for t in model.L["frame"] if t["name"] == "last_action"]
+        if not last:
+            sys.exit(f"{a.model}: its frame has no last_action entry")
+        cols = slice(last[0]["offset"], last[0]["offset"] + last[0]["size"])  # (the policy input starts with the frame)
         nets = [model.actor] if model.variant == "base" else [model.gating_network] + [ex.actor for ex in model.experts]
         for net in nets:
             layer = next(m for m in net.modules() if isinstance(m, torch.nn.Linear))

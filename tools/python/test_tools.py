@@ -330,10 +330,48 @@ class SummarizeRuns(unittest.TestCase):
             self.assertIn("no benchmark report", err.getvalue())
 
 
+class FitPolicyBlind(unittest.TestCase):
+    """fit_policy.py --ignore-last-action on a hand-made dump whose labels copy the last action:
+    the fitted first layers have exact zeros on the last action's inputs, and moved elsewhere."""
+
+    def test_the_last_action_columns_stay_zero(self):
+        import numpy as np
+        import cmoe_file
+        here = os.path.dirname(os.path.abspath(__file__))
+        model = os.path.join(here, "..", "..", "models", "cmoe_small_harness.cmoe")
+        _, config, _, start = cmoe_file.read_model(model)
+        frame = {t["name"]: t for t in config["layout"]["frame"]}["last_action"]
+        cols = slice(frame["offset"], frame["offset"] + frame["size"])
+        rng = np.random.default_rng(3)
+        n, n_obs, n_act = 400, 527, 12
+        obs = rng.normal(0, 1, (n, n_obs)).astype(np.float32)
+        labels = obs[:, cols] * 2.0  # a copycat's dream
+        episode = np.repeat(np.arange(40), 10).astype(np.float32)
+        rec = np.concatenate([obs, labels, episode[:, None]], axis=1)
+        with tempfile.TemporaryDirectory() as d:
+            dump, out = os.path.join(d, "l.bin"), os.path.join(d, "blind.cmoe")
+            LabelDumps.write(dump, b"CMOELBL1", [n_obs, n_act], rec)
+            r = subprocess.run([sys.executable, os.path.join(here, "..", "fit_policy.py"), model, dump, out,
+                                "--epochs", "1", "--batch", "64", "--ignore-last-action"],
+                               capture_output=True, text=True)
+            self.assertIn("wrote", r.stdout, r.stderr)
+            _, _, meta, fitted = cmoe_file.read_model(out)
+        self.assertTrue(meta.get("fitted_ignoring_last_action"))
+        names = ["gating_network.0.weight"] + [f"experts.{i}.actor.0.weight" for i in range(config["n_experts"])]
+        for name in names:
+            w, w0 = fitted[name].numpy(), start[name].numpy()
+            self.assertTrue(np.all(w[:, cols] == 0), name)
+            self.assertTrue(np.any(w0[:, cols] != 0), name)  # (they were not zero before)
+            others = np.ones(w.shape[1], bool)
+            others[cols] = False
+            self.assertTrue(np.any(w[:, others] != w0[:, others]), name)
+
+
 class LabelDumps(unittest.TestCase):
     """fit_labels.load on hand-made dumps: the columns of each record where the header says."""
 
-    def write(self, path, magic, sizes, records):
+    @staticmethod
+    def write(path, magic, sizes, records):
         import numpy as np
         with open(path, "wb") as f:
             f.write(magic)
