@@ -359,6 +359,11 @@ endif()
 if(TARGET cmoe_train)
   set(_train ${CMOE_TEST_TMP_DIR}/train)
   set(_train_args --iterations 2 --envs 8 --steps 4 --checkpoint-every 1 --seed 3 --quiet)
+  # a test that the metadata of a model a fixture trained matches REGEX (cmoe_inspect prints it)
+  function(cmoe_train_metadata_test name model fixture regex)
+    add_test(NAME ${name} COMMAND cmoe_inspect ${model})
+    set_tests_properties(${name} PROPERTIES FIXTURES_REQUIRED ${fixture} PASS_REGULAR_EXPRESSION "${regex}")
+  endfunction()
   add_test(NAME tool_cmoe_train COMMAND cmoe_train ${_train_args} --out ${_train}/a)
   add_test(NAME tool_cmoe_train_again COMMAND cmoe_train ${_train_args} --out ${_train}/b)
   set_tests_properties(tool_cmoe_train PROPERTIES FIXTURES_SETUP train_a)
@@ -421,12 +426,9 @@ if(TARGET cmoe_train)
   add_test(NAME tool_cmoe_train_init_model_log COMMAND ${CMAKE_COMMAND} -E cat ${_train}/h/log.csv)
   set_tests_properties(tool_cmoe_train_init_model_log PROPERTIES FIXTURES_REQUIRED train_h
                        PASS_REGULAR_EXPRESSION "\n1,[^,\n]*,[^,\n]*,[^,\n]*,[^,\n]*,[^,\n]*,[^,\n]*,[^,\n]*,[^,\n]*,[^,\n]*,0\\.001,0\\.3,")
-  add_test(NAME tool_cmoe_train_init_model_warmup_metadata COMMAND cmoe_inspect ${_train}/h/model.cmoe)
-  set_tests_properties(tool_cmoe_train_init_model_warmup_metadata PROPERTIES FIXTURES_REQUIRED train_h
-                       PASS_REGULAR_EXPRESSION "\"critic_warmup\": *1(\\.0)?,")
-  add_test(NAME tool_cmoe_train_init_model_std_metadata COMMAND cmoe_inspect ${_train}/h/model.cmoe)
-  set_tests_properties(tool_cmoe_train_init_model_std_metadata PROPERTIES FIXTURES_REQUIRED train_h
-                       PASS_REGULAR_EXPRESSION "\"set_std\": *0\\.3")
+  cmoe_train_metadata_test(tool_cmoe_train_init_model_warmup_metadata ${_train}/h/model.cmoe train_h
+                           "\"critic_warmup\": *1(\\.0)?,")
+  cmoe_train_metadata_test(tool_cmoe_train_init_model_std_metadata ${_train}/h/model.cmoe train_h "\"set_std\": *0\\.3")
   add_test(NAME tool_cmoe_train_set_std_without_model COMMAND cmoe_train --set-std 0.3 --out ${_train}/d)
   add_test(NAME tool_cmoe_train_resume_and_init_model
            COMMAND cmoe_train --resume ${_train}/a/checkpoint.cmoe --init-model ${_train}/a/model.cmoe --out ${_train}/d)
@@ -451,12 +453,9 @@ if(TARGET cmoe_train)
            COMMAND cmoe_train --iterations 1 --envs 4 --steps 4 --imitation 1 --expert-share 1 --expert-kind reactive
                    --expert-label targets --expert-label-bandwidth 20 --disturbances off --start-pose nominal --out ${_train}/g)
   set_tests_properties(tool_cmoe_train_reactive_expert PROPERTIES FIXTURES_SETUP train_g)
-  add_test(NAME tool_cmoe_train_reactive_expert_metadata COMMAND cmoe_inspect ${_train}/g/model.cmoe)
-  set_tests_properties(tool_cmoe_train_reactive_expert_metadata PROPERTIES FIXTURES_REQUIRED train_g
-                       PASS_REGULAR_EXPRESSION "\"expert_kind\": *\"reactive\",[^}]*\"expert_label\": *\"targets\",[^}]*\"expert_label_bandwidth\": *20")
-  add_test(NAME tool_cmoe_train_start_pose_metadata COMMAND cmoe_inspect ${_train}/g/model.cmoe)
-  set_tests_properties(tool_cmoe_train_start_pose_metadata PROPERTIES FIXTURES_REQUIRED train_g
-                       PASS_REGULAR_EXPRESSION "\"start_pose\": *\"nominal\"")
+  cmoe_train_metadata_test(tool_cmoe_train_reactive_expert_metadata ${_train}/g/model.cmoe train_g
+                           "\"expert_kind\": *\"reactive\",[^}]*\"expert_label\": *\"targets\",[^}]*\"expert_label_bandwidth\": *20")
+  cmoe_train_metadata_test(tool_cmoe_train_start_pose_metadata ${_train}/g/model.cmoe train_g "\"start_pose\": *\"nominal\"")
   add_test(NAME tool_cmoe_train_imitation_log COMMAND ${CMAKE_COMMAND} -E cat ${_train}/f/log.csv)
   set_tests_properties(tool_cmoe_train_imitation PROPERTIES FIXTURES_SETUP train_f)
   set_tests_properties(tool_cmoe_train_imitation_log PROPERTIES FIXTURES_REQUIRED train_f
