@@ -98,17 +98,14 @@ def main():
     X, Y, tr = torch.tensor(x), torch.tensor(y), torch.tensor(train)
     Xt, Yt, Xv, Yv = X[tr], Y[tr], X[~tr], Y[~tr]
 
-    if model.variant == "base":
-        params = list(model.actor.parameters())
-    else:
-        params = list(model.gating_network.parameters()) + [p for ex in model.experts for p in ex.actor.parameters()]
+    nets = [model.actor] if model.variant == "base" else [model.gating_network] + [ex.actor for ex in model.experts]
+    params = [p for net in nets for p in net.parameters()]
     blind = []  # (first-layer weight, columns) kept at zero
     if a.ignore_last_action:
         last = [t for t in model.L["frame"] if t["name"] == "last_action"]
         if not last:
             sys.exit(f"{a.model}: its frame has no last_action entry")
         cols = slice(last[0]["offset"], last[0]["offset"] + last[0]["size"])  # (the policy input starts with the frame)
-        nets = [model.actor] if model.variant == "base" else [model.gating_network] + [ex.actor for ex in model.experts]
         for net in nets:
             layer = next(m for m in net.modules() if isinstance(m, torch.nn.Linear))
             blind.append((layer.weight, cols))
