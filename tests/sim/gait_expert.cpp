@@ -5,7 +5,8 @@
 // again where the robot left the plan, with lift_wait its stepping phase waits for the robot's
 // foot, label_smoothing moves a label towards the previous action, targets labels give the
 // gait's targets at the nominal gains with its feed-forward, and an environment's expert
-// follows the episode without changing it.
+// follows the episode without changing it, and under label noise the harness's closed chain
+// (compliance_rates 0) does not pitch the robot over in double support.
 
 #include "cmoe/rl/runner.hpp"
 #include "cmoe/sim/gait_expert.hpp"
@@ -16,6 +17,7 @@
 
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -189,6 +191,66 @@ TEST_CASE("the expert's labels walk the task, the zero action stands") {
   CHECK(x3.replans() >= 3);
   CHECK(x3.restarts() == x3.replans());
   CHECK(x1.replans() < x2.replans());
+}
+
+TEST_CASE("compliance_rates 0: the expert under label noise does not pitch over in double support") {
+  // The expert's labels with noise of std 0.2 added at every policy step, from the nominal
+  // pose: the legs disagree in double support. When the joint rates took up the chain's
+  // correction (compliance_rates 1, the model before), a correction of centimetres became a rate
+  // of tens of rad/s that the next step carried on; a leg with its knee at the limit then
+  // pitched the pelvis over within a few physics steps (a tilt end with the feet down). The
+  // correction in the positions only (0, the default) leaves those falls out.
+  struct Falls {
+    int total = 0, tilt = 0;
+    double worst_rate = 0;  // the largest joint rate in double support (rad/s)
+  };
+  auto run = [](double rates) {
+    HarnessConfig hc;
+    hc.compliance_rates = rates;
+    KinematicHarness sim(hc);
+    LocomotionTask<KinematicHarness> task(test::quiet_task_config(), g1_description());
+    REQUIRE(task.bind(sim).ok());
+    GaitExpertConfig xc;
+    xc.gait_kind = GaitKind::Reactive;
+    GaitExpert<KinematicHarness> expert(xc);
+    Rng rng(4);
+    Falls f;
+    Vector<double> a(12), qd(12);
+    for (int e = 0; e < 48; ++e) {
+      EpisodeSpec sp;
+      sp.x = 1.0;
+      sp.y = 1.5;
+      task.reset(sim, sp, rng);
+      expert.reset(sim);
+      for (int t = 0; t < 500; ++t) {
+        expert.label(sim, g1_description(), a, &task.state().action);
+        for (Index i = 0; i < 12; ++i) a(i) += 0.2 * rng.normal();
+        const StepOutcome o = task.step_with_commands(
+            sim, a,
+            [&](const KinematicHarness& h, JointCommand&) {
+              expert.observe(h);
+              if (!h.double_support()) return;
+              h.joint_velocities(qd);
+              f.worst_rate = std::max(f.worst_rate, qd.cwiseAbs().maxCoeff());
+            },
+            rng);
+        if (o.terminated) {
+          ++f.total;
+          if (o.end == EpisodeEnd::Tilt) ++f.tilt;
+        }
+        if (o.terminated || o.truncated) break;
+      }
+    }
+    return f;
+  };
+  const Falls before = run(1.0), now = run(0.0);
+  MESSAGE("48 noisy-expert episodes: " << before.total << " falls (" << before.tilt << " tilts) with compliance_rates 1, "
+                                       << now.total << " (" << now.tilt << ") with 0; joint rates in double support up to "
+                                       << before.worst_rate << " and " << now.worst_rate << " rad/s");
+  CHECK(now.tilt * 2 < before.tilt);
+  CHECK(now.total < before.total);
+  // (the legs still move fast under noise; the rates stay within the velocity limits)
+  CHECK(now.worst_rate <= 37.0 + 1e-9);
 }
 
 TEST_CASE("lift_wait: the expert's stepping phase waits for the robot's foot") {

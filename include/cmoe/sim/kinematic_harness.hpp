@@ -19,7 +19,9 @@
 ///      joints move so that its foot stays on its pin sideways and in orientation (heights stay
 ///      the blend's: the pelvis rests on the higher leg and the other foot rises). So the
 ///      pelvis moves by the load-weighted compromise of the two legs, and feet on the ground
-///      do not slide. (With `joint_compliance` 0, the model before it, the feet take the
+///      do not slide; the joints move within their position and velocity limits, a joint at a
+///      limit held while the others take up the rest, and the move leaves the joint rates as
+///      the joints' dynamics made them (`compliance_rates`). (With `joint_compliance` 0, the model before it, the feet take the
 ///      disagreement: the pins follow them sideways, reported as slip; `slip_tolerance` then
 ///      bounds that.) The
 ///      blend's weight moves from one leg to the other over at least `shift_time`, and a foot
@@ -131,6 +133,14 @@ struct HarnessConfig {
   /// it, in which the feet take all of it, so that legs that disagree in a steady pattern move
   /// both feet forward without a step (the policies trained on it did; docs/results.md).
   double joint_compliance = 1.0;
+  /// The share of that move the joint rates take up, in [0, 1]. 0 (the default): the move
+  /// closes the chain in the joint positions, and the rates stay what the joints' dynamics
+  /// made them (a position projection, as constraint solvers stabilise a closed chain). 1: the
+  /// model before it, in which the rates took up the whole move, divided by the step, so a
+  /// correction of a few centimetres became a rate that the next step carried on; in double
+  /// support a leg driven against the chain then pitched the pelvis by tens of rad/s
+  /// (docs/results.md).
+  double compliance_rates = 0.0;
   /// What the joints leave over moves a pinned foot off its pin; the pin follows it sideways
   /// only by what exceeds this (m). 0 (the default): it follows at once (the slide that
   /// `HarnessEvents` reports as slip). Matters only with `joint_compliance` below 1.
@@ -178,6 +188,8 @@ inline Status validate(const HarnessConfig& c) {
     return make_error(ErrorCode::OutOfRange, "shift_time", "in [0, 10) (0: off)", std::to_string(c.shift_time));
   if (!(c.joint_compliance >= 0 && c.joint_compliance <= 1))
     return make_error(ErrorCode::OutOfRange, "joint_compliance", "in [0, 1] (0: off)", std::to_string(c.joint_compliance));
+  if (!(c.compliance_rates >= 0 && c.compliance_rates <= 1))
+    return make_error(ErrorCode::OutOfRange, "compliance_rates", "in [0, 1]", std::to_string(c.compliance_rates));
   if (!(c.slip_tolerance >= 0 && c.slip_tolerance <= 0.1))
     return make_error(ErrorCode::OutOfRange, "slip_tolerance", "in [0, 0.1] m (0: off)", std::to_string(c.slip_tolerance));
   if (c.trip_depth < c.climb_tolerance)
@@ -217,6 +229,7 @@ inline Status set_harness_parameter(HarnessConfig& c, const std::string& name, d
                                                     {"shift_time", &c.shift_time},
                                                     {"slip_tolerance", &c.slip_tolerance},
                                                     {"joint_compliance", &c.joint_compliance},
+                                                    {"compliance_rates", &c.compliance_rates},
                                                     {"acceleration_filter", &c.acceleration_filter},
                                                     {"max_acceleration", &c.max_acceleration},
                                                     {"thigh_radius", &c.thigh_radius},
@@ -818,8 +831,9 @@ class KinematicHarness {
   // move its foot joint_compliance of the way to its pin sideways and in orientation (damped
   // least squares on the leg's 6 x 6 Jacobian, the foot's height below the pelvis kept: the
   // height stays the blend's, which rests the pelvis on the higher leg and lets the other
-  // foot rise). The joint rates take up the move, within the velocity limits; what the joints
-  // cannot take slides the foot. Returns whether a joint moved.
+  // foot rise). The joints move within their limits (position, and velocity over the step),
+  // and their rates take up compliance_rates of the move; what the joints cannot take slides
+  // the foot. Returns whether a joint moved.
   bool comply_joints(double dt) {
     bool moved = false;
     for (std::size_t k = 0; k < 2; ++k) {
@@ -833,27 +847,56 @@ class KinematicHarness {
       target.tail<3>() = detail::rotation_log(kin_R_.transpose() * pin.R * L.foot_rotation.transpose());
       target *= c_.joint_compliance;
       if (!(target.squaredNorm() > 1e-18)) continue;
-      const Eigen::Matrix<double, 6, 6> J = foot_jacobian(L);
-      Eigen::Matrix<double, 6, 6> A = J * J.transpose();
-      A.diagonal().array() += kComplianceDamping;
-      // J J^T plus the damping is positive definite: Cholesky, no pivoting needed
-      Eigen::Matrix<double, 6, 1> dq = J.transpose() * A.llt().solve(target);
-      if (!dq.allFinite()) continue;
-      // a joint moves at most at its velocity limit over the step, the move included (what the
-      // joints cannot take slides)
-      double scale = 1.0;
+      // each joint's move is bounded by its position limits and by its velocity limit over
+      // the step, its own rate included; a joint the solve would take past a bound is held
+      // there and the others take up the rest (an active set: the limited joints' columns
+      // leave the least-squares problem). What the joints cannot take slides the foot.
+      Eigen::Matrix<double, 6, 1> lo, hi;
       for (std::size_t i = 0; i < 6; ++i) {
         const std::size_t ii = 6 * k + i;
-        const double d = dq(static_cast<Index>(i)), limit = c_.robot.joints[ii].velocity_limit * dt;
-        const double room = std::max(0.0, d > 0 ? limit - dt * qd_[ii] : limit + dt * qd_[ii]);
-        if (std::abs(d) > room) scale = std::min(scale, room / std::abs(d));
+        const JointSpec& j = c_.robot.joints[ii];
+        const double limit = j.velocity_limit * dt;
+        hi(static_cast<Index>(i)) = std::max(0.0, std::min(limit - dt * qd_[ii], j.upper - q_[ii]));
+        lo(static_cast<Index>(i)) = std::min(0.0, std::max(-limit - dt * qd_[ii], j.lower - q_[ii]));
       }
-      dq *= scale;
+      const Eigen::Matrix<double, 6, 6> J = foot_jacobian(L);
+      Eigen::Matrix<double, 6, 1> dq = Eigen::Matrix<double, 6, 1>::Zero();
+      std::array<bool, 6> held{};
+      bool solved = true;
+      for (int pass = 0; pass < 6; ++pass) {
+        Eigen::Matrix<double, 6, 6> Jf = J;
+        Eigen::Matrix<double, 6, 1> fixed = Eigen::Matrix<double, 6, 1>::Zero();
+        for (int i = 0; i < 6; ++i)
+          if (held[static_cast<std::size_t>(i)]) {
+            Jf.col(i).setZero();
+            fixed(i) = dq(i);
+          }
+        Eigen::Matrix<double, 6, 6> A = Jf * Jf.transpose();
+        A.diagonal().array() += kComplianceDamping;
+        // J J^T plus the damping is positive definite: Cholesky, no pivoting needed
+        const Eigen::Matrix<double, 6, 1> d = Jf.transpose() * A.llt().solve(target - J * fixed);
+        if (!d.allFinite()) {
+          solved = false;
+          break;
+        }
+        bool clamped = false;
+        for (int i = 0; i < 6; ++i) {
+          if (held[static_cast<std::size_t>(i)]) continue;
+          dq(i) = d(i);
+          if (d(i) > hi(i) || d(i) < lo(i)) {
+            dq(i) = std::clamp(d(i), lo(i), hi(i));
+            held[static_cast<std::size_t>(i)] = true;
+            clamped = true;
+          }
+        }
+        if (!clamped) break;
+      }
+      if (!solved) continue;
       for (std::size_t i = 0; i < 6; ++i) {
         const std::size_t ii = 6 * k + i;
         const JointSpec& j = c_.robot.joints[ii];
         const double q = std::clamp(q_[ii] + dq(static_cast<Index>(i)), j.lower, j.upper);
-        qd_[ii] = std::clamp(qd_[ii] + (q - q_[ii]) / dt, -j.velocity_limit, j.velocity_limit);
+        qd_[ii] = std::clamp(qd_[ii] + c_.compliance_rates * (q - q_[ii]) / dt, -j.velocity_limit, j.velocity_limit);
         q_[ii] = q;
       }
       moved = true;
