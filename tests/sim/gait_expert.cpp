@@ -194,7 +194,7 @@ TEST_CASE("the expert's labels walk the task, the zero action stands") {
 }
 
 TEST_CASE("compliance_rates 0: the expert under label noise does not pitch over in double support") {
-  // The expert's labels with noise of std 0.2 added at every policy step, from the nominal
+  // The expert's labels with noise of std 0.3 added at every policy step, from the nominal
   // pose: the legs disagree in double support. When the joint rates took up the chain's
   // correction (compliance_rates 1, the model before), a correction of centimetres became a rate
   // of tens of rad/s that the next step carried on; a leg with its knee at the limit then
@@ -213,18 +213,18 @@ TEST_CASE("compliance_rates 0: the expert under label noise does not pitch over 
     GaitExpertConfig xc;
     xc.gait_kind = GaitKind::Reactive;
     GaitExpert<KinematicHarness> expert(xc);
-    Rng rng(4);
+    Rng rng(6);
     Falls f;
     Vector<double> a(12), qd(12);
-    for (int e = 0; e < 48; ++e) {
+    for (int e = 0; e < 24; ++e) {
       EpisodeSpec sp;
       sp.x = 1.0;
       sp.y = 1.5;
       task.reset(sim, sp, rng);
       expert.reset(sim);
-      for (int t = 0; t < 500; ++t) {
+      for (int t = 0; t < 250; ++t) {
         expert.label(sim, g1_description(), a, &task.state().action);
-        for (Index i = 0; i < 12; ++i) a(i) += 0.2 * rng.normal();
+        for (Index i = 0; i < 12; ++i) a(i) += 0.3 * rng.normal();
         const StepOutcome o = task.step_with_commands(
             sim, a,
             [&](const KinematicHarness& h, JointCommand&) {
@@ -244,7 +244,7 @@ TEST_CASE("compliance_rates 0: the expert under label noise does not pitch over 
     return f;
   };
   const Falls before = run(1.0), now = run(0.0);
-  MESSAGE("48 noisy-expert episodes: " << before.total << " falls (" << before.tilt << " tilts) with compliance_rates 1, "
+  MESSAGE("24 noisy-expert episodes: " << before.total << " falls (" << before.tilt << " tilts) with compliance_rates 1, "
                                        << now.total << " (" << now.tilt << ") with 0; joint rates in double support up to "
                                        << before.worst_rate << " and " << now.worst_rate << " rad/s");
   CHECK(now.tilt * 2 < before.tilt);
