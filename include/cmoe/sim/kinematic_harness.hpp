@@ -21,12 +21,11 @@
 ///      pelvis moves by the load-weighted compromise of the two legs, and feet on the ground
 ///      do not slide; the joints move within their position and velocity limits, a joint at a
 ///      limit held while the others take up the rest, and the move leaves the joint rates as
-///      the joints' dynamics made them (`compliance_rates`). (With `joint_compliance` 0, the model before it, the feet take the
-///      disagreement: the pins follow them sideways, reported as slip; `slip_tolerance` then
-///      bounds that.) The
-///      blend's weight moves from one leg to the other over at least `shift_time`, and a foot
-///      lifts off only once the weight has left its leg, so the pelvis does not jump between
-///      legs that disagree. A free foot follows from its leg's kinematics. Base velocities are
+///      the joints' dynamics made them (`compliance_rates`). (With `joint_compliance` 0, the
+///      model before it, the feet take the disagreement: the pins follow them sideways,
+///      reported as slip; `slip_tolerance` then bounds that.) The blend's weight moves from
+///      one leg to the other over at least `shift_time`, and a foot lifts off only once the
+///      weight has left its leg, so the pelvis does not jump between legs that disagree. A free foot follows from its leg's kinematics. Base velocities are
 ///      finite differences of the pelvis pose.
 ///   3. Support switch. A swinging foot touches down when its sole reaches the terrain moving
 ///      down (within `contact_epsilon`): it is pinned where it landed and becomes the stance
