@@ -16,7 +16,11 @@ option(CMOE_BUILD_EXAMPLES "Build the examples" ${CMOE_MAIN_PROJECT})
 option(CMOE_BUILD_TOOLS "Build the command-line tools" ${CMOE_MAIN_PROJECT})
 option(CMOE_INSTALL "Generate the install target" ${CMOE_MAIN_PROJECT})
 option(CMOE_HEADER_CHECK "Compile every public header on its own (part of the test build)" ON)
-option(CMOE_UNITY_TESTS "Build the unit tests as one translation unit per test directory" ON)
+# directory: one translation unit per test directory; all: one for the whole suite (the least
+# compile time in all and the most after a change to one test: for one-off builds, the test
+# command's); OFF: one per test file
+set(CMOE_UNITY_TESTS directory CACHE STRING "Unity build of the unit tests: directory, all or OFF")
+set_property(CACHE CMOE_UNITY_TESTS PROPERTY STRINGS directory all OFF)
 option(CMOE_ISA_TESTS "Also test the reduced-precision kernels for AVX2, SSE2 and plain loops (x86)" ON)
 option(CMOE_EXTERNAL_TESTS "Test the packaging (consumer projects) and the Python tools" ON)
 option(CMOE_NATIVE "Compile cmoe's own tests, benchmarks and tools with -march=native" ON)

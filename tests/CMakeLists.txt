@@ -91,19 +91,30 @@ if(CMOE_SANITIZE)
   # sanitizers intercept malloc themselves; the counting replacement is left out there
   target_compile_definitions(cmoe_tests PRIVATE CMOE_NO_ALLOC_COUNTER)
 endif()
-# one translation unit per test directory (the sim/ tests share the harness's instantiations,
-# the io/ tests nlohmann/json's): the unit tests build in about half the time
-if(CMOE_UNITY_TESTS)
+# unity build (CMOE_UNITY_TESTS): the test files share the instantiations of the library's
+# templates (the harness's, the networks', nlohmann/json's), which take most of the compile
+# time. One translation unit per test directory builds in about half the time of one per file;
+# one for the whole suite in about a third of that again (g++ -O1: 238 s against 570 s of CPU
+# time; clang with the sanitizers: 289 s against 1000 s)
+set(_cmoe_unity ${CMOE_UNITY_TESTS})
+if(_cmoe_unity STREQUAL "ON")
+  set(_cmoe_unity directory)
+endif()
+if(_cmoe_unity STREQUAL "directory" OR _cmoe_unity STREQUAL "all")
   set_target_properties(cmoe_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
   get_target_property(srcs cmoe_tests SOURCES)
   foreach(f IN LISTS srcs)
     get_filename_component(dir ${f} DIRECTORY)
     if(dir STREQUAL "" OR dir STREQUAL "support")
       set_source_files_properties(${f} PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+    elseif(_cmoe_unity STREQUAL "all")
+      set_source_files_properties(${f} PROPERTIES UNITY_GROUP all)
     else()
       set_source_files_properties(${f} PROPERTIES UNITY_GROUP ${dir})
     endif()
   endforeach()
+elseif(_cmoe_unity)
+  message(FATAL_ERROR "CMOE_UNITY_TESTS: directory, all or OFF, not '${CMOE_UNITY_TESTS}'")
 endif()
 doctest_discover_tests(cmoe_tests)
 

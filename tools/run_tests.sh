@@ -8,6 +8,8 @@
 #      the check that every public header compiles on its own runs in 2 only, where clang
 #      parses the headers in about half g++'s time; the reduced-precision kernels of the other
 #      instruction sets run in 1 only, 2 runs the baseline's in the unit tests)
+# Both build the unit tests as one translation unit (CMOE_UNITY_TESTS=all: about a third of the
+# compile time of one per test directory, the default for a build that is changed and rebuilt).
 # Both build for the baseline instruction set (CMOE_NATIVE=OFF: Eigen's AVX-512 code takes a
 # quarter longer to compile) and run the reduced-precision kernels for every instruction set
 # the machine runs as their own executables.
@@ -31,7 +33,7 @@ stamp() { echo "== $1 done at ${SECONDS} s"; }
 # the numerical tests 10x slower
 echo "== g++ optimised build =="
 cmake -S . -B build/test-release -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1 -DNDEBUG" \
-  -DCMAKE_CXX_COMPILER=g++ -DCMOE_WERROR=ON -DCMOE_HEADER_CHECK=OFF -DCMOE_NATIVE=OFF >/dev/null
+  -DCMAKE_CXX_COMPILER=g++ -DCMOE_WERROR=ON -DCMOE_HEADER_CHECK=OFF -DCMOE_NATIVE=OFF -DCMOE_UNITY_TESTS=all >/dev/null
 cmake --build build/test-release -j"$jobs"
 stamp "g++ build"
 (cd build/test-release && ctest -j"$jobs" --output-on-failure)
@@ -43,7 +45,7 @@ if [ "$quick" -eq 0 ]; then
     -DCMAKE_CXX_COMPILER=clang++ -DCMOE_SANITIZE=address,undefined -DCMOE_WERROR=ON \
     -DCMOE_BUILD_BENCH=OFF -DCMOE_BUILD_EXAMPLES=OFF -DCMOE_BUILD_TOOLS=OFF \
     -DCMOE_HEADER_CHECK=ON -DCMOE_EXTERNAL_TESTS=OFF -DCMOE_WITH_MUJOCO=OFF -DCMOE_NATIVE=OFF \
-    -DCMOE_ISA_TESTS=OFF >/dev/null
+    -DCMOE_ISA_TESTS=OFF -DCMOE_UNITY_TESTS=all >/dev/null
   cmake --build build/asan -j"$jobs"
   stamp "clang build"
   (cd build/asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \

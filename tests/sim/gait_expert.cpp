@@ -202,13 +202,15 @@ TEST_CASE("compliance_rates 0: the expert under label noise does not pitch over 
   // correction in the positions only (0, the default) leaves those falls out.
   struct Falls {
     int total = 0, tilt = 0;
-    double worst_rate = 0;  // the largest joint rate in double support (rad/s)
+    double worst_rate = 0;   // the largest joint rate in double support (rad/s)
+    double worst_ratio = 0;  // the largest joint rate there over that joint's velocity limit
   };
-  auto run = [](double rates) {
+  const RobotDescription robot = g1_description();
+  auto run = [&robot](double rates) {
     HarnessConfig hc;
     hc.compliance_rates = rates;
     KinematicHarness sim(hc);
-    LocomotionTask<KinematicHarness> task(test::quiet_task_config(), g1_description());
+    LocomotionTask<KinematicHarness> task(test::quiet_task_config(), robot);
     REQUIRE(task.bind(sim).ok());
     GaitExpertConfig xc;
     xc.gait_kind = GaitKind::Reactive;
@@ -223,7 +225,7 @@ TEST_CASE("compliance_rates 0: the expert under label noise does not pitch over 
       task.reset(sim, sp, rng);
       expert.reset(sim);
       for (int t = 0; t < 250; ++t) {
-        expert.label(sim, g1_description(), a, &task.state().action);
+        expert.label(sim, robot, a, &task.state().action);
         for (Index i = 0; i < 12; ++i) a(i) += 0.3 * rng.normal();
         const StepOutcome o = task.step_with_commands(
             sim, a,
@@ -232,6 +234,8 @@ TEST_CASE("compliance_rates 0: the expert under label noise does not pitch over 
               if (!h.double_support()) return;
               h.joint_velocities(qd);
               f.worst_rate = std::max(f.worst_rate, qd.cwiseAbs().maxCoeff());
+              for (Index i = 0; i < 12; ++i)
+                f.worst_ratio = std::max(f.worst_ratio, std::abs(qd(i)) / robot.joints[std::size_t(i)].velocity_limit);
             },
             rng);
         if (o.terminated) {
@@ -250,7 +254,7 @@ TEST_CASE("compliance_rates 0: the expert under label noise does not pitch over 
   CHECK(now.tilt * 2 < before.tilt);
   CHECK(now.total < before.total);
   // (the legs still move fast under noise; the rates stay within the velocity limits)
-  CHECK(now.worst_rate <= 37.0 + 1e-9);
+  CHECK(now.worst_ratio <= 1.0 + 1e-9);
 }
 
 TEST_CASE("lift_wait: the expert's stepping phase waits for the robot's foot") {
