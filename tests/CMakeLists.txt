@@ -293,12 +293,13 @@ if(TARGET cmoe_reward_probe)
                      --epochs 1 --inputs hidden --hidden-columns 10-12 --before-fall 3 --steps 31)
     set_tests_properties(tool_fit_labels_hidden_columns PROPERTIES FIXTURES_REQUIRED labels_hidden_dump SKIP_RETURN_CODE 77
                          PASS_REGULAR_EXPRESSION "hidden state \\(530\\).*the last 3 records before a fall \\(0\\.[0-9]+ of them\\): [0-9.]+; the rest: [0-9.]+")
-    # all three episodes (at most 30 records) count as falls with --steps 31
+    # all three episodes (at most 30 records) count as falls with --steps 31; then the ankles'
+    # share at their limit
     add_test(NAME tool_fit_labels_falls
              COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/fit_labels.py ${CMOE_TEST_TMP_DIR}/labels_hidden.bin
                      --falls --steps 31)
     set_tests_properties(tool_fit_labels_falls PROPERTIES FIXTURES_REQUIRED labels_hidden_dump SKIP_RETURN_CODE 77
-                         PASS_REGULAR_EXPRESSION "3 of 3 episodes ended before 31 steps:\n +[0-9]+  (not tipped|tipped)")
+                         PASS_REGULAR_EXPRESSION "3 of 3 episodes ended before 31 steps:\n +[0-9]+  (not tipped|tipped).*\nan ankle pitch within 0.03 rad of its lower limit: [0-9.]+ % of the falls' last 20 records, (nan|[0-9.]+) % of the other records")
     add_test(NAME tool_fit_labels_falls_needs_hidden
              COMMAND ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/fit_labels.py ${CMOE_TEST_TMP_DIR}/labels.bin --falls)
     set_tests_properties(tool_fit_labels_falls_needs_hidden PROPERTIES FIXTURES_REQUIRED labels_dump WILL_FAIL TRUE)

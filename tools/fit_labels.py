@@ -29,7 +29,8 @@ ended in a fall (shorter than the probe's --steps T, default 500) and for the re
   /usr/bin/python3 tools/fit_labels.py FILE --falls [--steps T]
 counts, instead of fitting, how the episodes that ended in a fall ended: tipped (the tipping
 displacement over 0.1 m at the last record) forward, back or sideways, or not tipped, and
-whether in double support (fall_kinds).
+whether in double support (fall_kinds); and how often an ankle pitch is at its lower limit in the
+falls' last 20 records and in the others (the G1's, read from the observation).
   /usr/bin/python3 tools/fit_labels.py --check   (the white-part estimate on a known signal)
 """
 import argparse
@@ -104,6 +105,32 @@ def fall_kinds(episode, hidden, steps, tipped=0.1, last=20):
     return kinds
 
 
+# the G1's ankle pitch joints in the actor observation's newest frame: dof_pos (q - q0, x 1) starts
+# at column 9 (after the command, the angular velocity and the gravity), the ankle pitches are
+# joints 4 and 10 (robot/description.hpp: q0 -0.2 rad, the lower limit -0.873 rad)
+ANKLE_PITCH_COLUMNS = (9 + 4, 9 + 10)
+ANKLE_PITCH_Q0, ANKLE_PITCH_LOWER = -0.2, -0.873
+
+
+def ankle_at_limit(obs, tol=0.03):
+    """Per record: an ankle pitch within `tol` rad of its lower limit (the observed angle, noise
+    included)."""
+    q = obs[:, list(ANKLE_PITCH_COLUMNS)] + ANKLE_PITCH_Q0
+    return (q <= ANKLE_PITCH_LOWER + tol).any(1)
+
+
+def limit_share(episode, at_limit, steps, last=20):
+    """(share of the falls' last `last` records with an ankle at its limit, share of all the
+    other records)."""
+    near = np.zeros(len(episode), bool)
+    for e in np.unique(episode):
+        idx = np.flatnonzero(episode == e)
+        if len(idx) < steps:
+            near[idx[-last:]] = True
+    return (at_limit[near].mean() if near.any() else float("nan"),
+            at_limit[~near].mean() if (~near).any() else float("nan"))
+
+
 def white_part(labels, episode):
     parts = []
     for e in np.unique(episode):
@@ -152,7 +179,18 @@ def check():
     est = white_part(smooth + rng.normal(0, 0.2, smooth.shape), episode)
     ok = np.all(np.abs(est - 0.04) < 0.004) and np.all(white_part(smooth, episode) < 1e-3)
     print(f"white part of N(0, 0.2^2) on a smooth signal: {est.round(4)} (0.04 expected): {'ok' if ok else 'FAILED'}")
-    return 0 if ok else 1
+    # the ankle-limit shares by hand: an episode of 3 records (a fall with --steps 4) and one of 4
+    # (to the end); observed ankle pitches (q - q0) -0.2 (q -0.4), -0.66 (0.013 rad from the
+    # limit), -0.70 (past it), 0; the falls' last 2 records are the records 1 and 2
+    obs = np.zeros((8, 20), np.float32)
+    obs[:, ANKLE_PITCH_COLUMNS[1]] = [-0.2, -0.66, -0.70, 0.0, -0.66, 0.0, 0.0, 0.0]
+    obs[2, ANKLE_PITCH_COLUMNS[1]] = -0.2
+    obs[2, ANKLE_PITCH_COLUMNS[0]] = -0.70
+    at = ankle_at_limit(obs)
+    shares = limit_share(np.array([0, 0, 0, 1, 1, 1, 1]), at[:7], 4, last=2)
+    ok2 = list(at) == [False, True, True, False, True, False, False, False] and np.allclose(shares, (1.0, 0.2))
+    print(f"ankle at its limit, by hand: {list(map(int, at))}, shares {shares}: {'ok' if ok2 else 'FAILED'}")
+    return 0 if ok and ok2 else 1
 
 
 def main():
@@ -180,6 +218,9 @@ def main():
         print(f"{n} of {len(np.unique(episode))} episodes ended before {a.steps} steps:")
         for k, c in sorted(kinds.items(), key=lambda kc: -kc[1]):
             print(f"  {c:5d}  {k}")
+        falls, rest = limit_share(episode, ankle_at_limit(obs), a.steps)
+        print(f"an ankle pitch within 0.03 rad of its lower limit: {100 * falls:.1f} % of the falls' last 20 records, "
+              f"{100 * rest:.1f} % of the other records")
         return
     episodes = np.unique(episode)
     held = episodes[int(0.8 * len(episodes)):]
