@@ -122,11 +122,7 @@ def ankle_at_limit(obs, tol=0.03):
 def limit_share(episode, at_limit, steps, last=20):
     """(share of the falls' last `last` records with an ankle at its limit, share of all the
     other records)."""
-    near = np.zeros(len(episode), bool)
-    for e in np.unique(episode):
-        idx = np.flatnonzero(episode == e)
-        if len(idx) < steps:
-            near[idx[-last:]] = True
+    near = before_fall(episode, steps, last)
     return (at_limit[near].mean() if near.any() else float("nan"),
             at_limit[~near].mean() if (~near).any() else float("nan"))
 
@@ -181,14 +177,13 @@ def check():
     print(f"white part of N(0, 0.2^2) on a smooth signal: {est.round(4)} (0.04 expected): {'ok' if ok else 'FAILED'}")
     # the ankle-limit shares by hand: an episode of 3 records (a fall with --steps 4) and one of 4
     # (to the end); observed ankle pitches (q - q0) -0.2 (q -0.4), -0.66 (0.013 rad from the
-    # limit), -0.70 (past it), 0; the falls' last 2 records are the records 1 and 2
-    obs = np.zeros((8, 20), np.float32)
-    obs[:, ANKLE_PITCH_COLUMNS[1]] = [-0.2, -0.66, -0.70, 0.0, -0.66, 0.0, 0.0, 0.0]
-    obs[2, ANKLE_PITCH_COLUMNS[1]] = -0.2
+    # limit), -0.70 (past it, the other ankle), 0; the falls' last 2 records are the records 1, 2
+    obs = np.zeros((7, 20), np.float32)
+    obs[:, ANKLE_PITCH_COLUMNS[1]] = [-0.2, -0.66, -0.2, 0.0, -0.66, 0.0, 0.0]
     obs[2, ANKLE_PITCH_COLUMNS[0]] = -0.70
     at = ankle_at_limit(obs)
-    shares = limit_share(np.array([0, 0, 0, 1, 1, 1, 1]), at[:7], 4, last=2)
-    ok2 = list(at) == [False, True, True, False, True, False, False, False] and np.allclose(shares, (1.0, 0.2))
+    shares = limit_share(np.array([0, 0, 0, 1, 1, 1, 1]), at, 4, last=2)
+    ok2 = list(at) == [False, True, True, False, True, False, False] and np.allclose(shares, (1.0, 0.2))
     print(f"ankle at its limit, by hand: {list(map(int, at))}, shares {shares}: {'ok' if ok2 else 'FAILED'}")
     return 0 if ok and ok2 else 1
 

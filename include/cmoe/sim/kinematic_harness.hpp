@@ -25,8 +25,9 @@
 ///      model before it, the feet take the disagreement: the pins follow them sideways,
 ///      reported as slip; `slip_tolerance` then bounds that.) The blend's weight moves from
 ///      one leg to the other over at least `shift_time`, and a foot lifts off only once the
-///      weight has left its leg, so the pelvis does not jump between legs that disagree. A free foot follows from its leg's kinematics. Base velocities are
-///      finite differences of the pelvis pose.
+///      weight has left its leg, so the pelvis does not jump between legs that disagree. A
+///      free foot follows from its leg's kinematics. Base velocities are finite differences
+///      of the pelvis pose.
 ///   3. Support switch. A swinging foot touches down when its sole reaches the terrain moving
 ///      down (within `contact_epsilon`): it is pinned where it landed and becomes the stance
 ///      foot; it turns flat onto the surface (or the plane of a slope) within `settle_time`.
