@@ -2,9 +2,11 @@
 // The reactive gait on the kinematic harness: it walks flat ground and a runway for a whole
 // episode; its command is a function of the simulator's state (two gaits with different pasts
 // give the same command at the same state, bit for bit, where the scripted gait's do not); it
-// takes over a walk the scripted gait began, at any phase; it runs through the benchmark; and
-// as the imitation expert its labels walk the task and depend on the state alone.
+// takes over a walk the scripted gait began, at any phase; it runs through the benchmark; as
+// the imitation expert its labels walk the task and depend on the state alone; and in double
+// support it pulls back a pelvis pushed beyond the wait's end.
 
+#include "cmoe/core/rng.hpp"
 #include "cmoe/sim/benchmark.hpp"
 #include "cmoe/sim/gait_expert.hpp"
 #include "cmoe/sim/kinematic_harness.hpp"
@@ -16,6 +18,7 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <memory>
 #include <string>
 
@@ -214,4 +217,47 @@ TEST_CASE("gait kinds by name") {
   CHECK(k == GaitKind::Scripted);
   CHECK_FALSE(gait_kind_from_string("clocked", k));
   CHECK(std::string(to_string(GaitKind::Reactive)) == "reactive");
+}
+
+TEST_CASE("in double support the reactive gait pulls back a pelvis that has gone beyond the wait's end") {
+  // errors in the joints (here torques of kp times N(0, 0.05 rad), drawn again every policy
+  // step) push the pelvis about while it waits for its sideways shift; where they push it
+  // beyond the wait's end (kWait = 0.03 m past window_back over the front foot) the command
+  // moves it back, at most at 0.3 m/s, and nowhere else
+  int pulled = 0, waits = 0;
+  for (const std::uint64_t seed : {1u, 2u, 3u}) {
+    KinematicHarness h = standing_harness();
+    ReactiveGait g;
+    g.reset(h);
+    Rng rng(seed);
+    JointCommand cmd = JointCommand::zeros(12);
+    Vector<double> n = Vector<double>::Zero(12);
+    for (int i = 0; i < 1000; ++i) {
+      if (i % 4 == 0)
+        for (Index j = 0; j < 12; ++j) n(j) = 0.05 * h.robot().joints[static_cast<std::size_t>(j)].kp * rng.normal();
+      g.command(h, cmd);
+      const ReactiveGait::Reading& r = g.reading();
+      if (!r.single) {
+        ++waits;
+        // the pelvis the command read (the plan less its one step) past the wait's end
+        const double past = g.planned_pelvis().x() - r.velocity.x() * h.physics_dt() - h.foot(r.stance).position.x() -
+                            g.config().window_back - 0.03;
+        INFO("seed " << seed << ", step " << i << ": " << past << " m past the wait's end, commanded " << r.velocity.x() << " m/s");
+        if (past > 1e-9) {
+          ++pulled;
+          CHECK(r.velocity.x() < 0);
+          CHECK(r.velocity.x() >= -0.3);
+        } else if (past < -1e-9) {
+          CHECK(r.velocity.x() >= 0);
+        }
+      }
+      cmd.tau_ff += n;
+      h.set_joint_command(cmd);
+      h.step();
+      if (h.illegal_contacts() > 0 || projected_gravity_wxyz(h.base_pose().quat_wxyz).head<2>().norm() > 0.84) break;
+    }
+  }
+  MESSAGE("double-support commands " << waits << ", of them past the wait's end " << pulled);
+  CHECK(waits > 300);
+  CHECK(pulled > 5);
 }

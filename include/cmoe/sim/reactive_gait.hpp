@@ -18,7 +18,8 @@
 ///   - the pelvis's motion: on at `speed`, so that single support has no acceleration and the
 ///     zero-moment point stays under the pelvis (a velocity read back from the joints would
 ///     carry their noise, and following it would lock in every disturbance); in double support,
-///     quasi-static in the harness, it slows only where it waits for its sideways shift;
+///     quasi-static in the harness, it slows only where it waits for its sideways shift, and
+///     where it has gone beyond the wait's end it is pulled back there;
 ///     sideways and in height it is pulled towards the stance foot's inset and `base_height`
 ///     above the feet's levels;
 ///   - the swing: the foothold is `step_length` ahead of the stance foot and `step_width` beside
@@ -232,9 +233,12 @@ class ReactiveGait {
         r.single = true;
       } else {
         r.phase = lambda;
-        // quasi-static: towards the speed, slowing where the pelvis waits for its sideways shift
-        const double goal = c_.speed * std::clamp(1.0 - (s.p.x() - xe) / kWait, 0.0, 1.0);
-        vx = goal;
+        // quasi-static: towards the speed, slowing where the pelvis waits for its sideways
+        // shift, and back to the wait's end where it has gone beyond it (errors in the joints
+        // would otherwise ratchet it forward, past the front foot's toes, while it waits)
+        const double beyond = s.p.x() - (xe + kWait);
+        vx = beyond > 0 ? -std::min(kHoldSpeed, beyond / kHoldTime)
+                        : c_.speed * std::clamp(1.0 - (s.p.x() - xe) / kWait, 0.0, 1.0);
         // the shift's own rate as the pelvis moves on, and the error pulled in
         const double u = lambda, ds = 30 * u * u * (1 - u) * (1 - u);  // d smoother / d lambda
         const double ff = lambda > 0 && lambda < 1 ? ds * (yb - ya) * vx / D : 0.0;
@@ -341,6 +345,7 @@ class ReactiveGait {
   static constexpr double kReadyX = 0.0;            ///< m
   static constexpr double kShiftTolerance = 0.015;  ///< the sideways shift done within this (m)
   static constexpr double kWait = 0.03;             ///< past the front window, the pelvis stops within this (m)
+  static constexpr double kHoldTime = 0.05, kHoldSpeed = 0.3;  ///< beyond the stop, pulled back (s, m/s)
   static constexpr double kLateralTime = 0.05, kLateralSpeed = 1.0;  ///< s, m/s
   static constexpr double kHeightTime = 0.1, kHeightSpeed = 0.5;     ///< s, m/s
   static constexpr double kMinSpeed = 0.1;          ///< the swing's timing at least at this pelvis speed (m/s)
