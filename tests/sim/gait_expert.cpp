@@ -193,15 +193,18 @@ TEST_CASE("the expert's labels walk the task, the zero action stands") {
   CHECK(x1.replans() < x2.replans());
 }
 
-TEST_CASE("compliance_rates 0: the expert under label noise does not pitch over in double support") {
+TEST_CASE("compliance_rates 0: under label noise the joint rates keep within their limits, and no more pitch over") {
   // The expert's labels with noise of std 0.3 added at every policy step, from the nominal
   // pose: the legs disagree in double support. When the joint rates took up the chain's
   // correction (compliance_rates 1, the model before), a correction of centimetres became a rate
   // of tens of rad/s that the next step carried on; a leg with its knee at the limit then
   // pitched the pelvis over within a few physics steps (a tilt end with the feet down). The
-  // correction in the positions only (0, the default) leaves most of those falls out.
+  // correction in the positions only (0, the default) keeps the rates within the joints'
+  // limits. Since the reactive gait holds its pelvis over the support while it waits for a lift,
+  // it pitches over with either setting far less than it did (2-12 of 96 episodes), so the
+  // counts are compared only as no more with 0 than with 1.
   struct Falls {
-    int total = 0, tilt = 0;
+    int total = 0, tilt = 0;  // falls; of them tilt ends in double support
     double worst_rate = 0;   // the largest joint rate in double support (rad/s)
     double worst_ratio = 0;  // the largest joint rate there over that joint's velocity limit
   };
@@ -240,7 +243,7 @@ TEST_CASE("compliance_rates 0: the expert under label noise does not pitch over 
             rng);
         if (o.terminated) {
           ++f.total;
-          if (o.end == EpisodeEnd::Tilt) ++f.tilt;
+          if (o.end == EpisodeEnd::Tilt && sim.double_support()) ++f.tilt;
         }
         if (o.terminated || o.truncated) break;
       }
@@ -248,12 +251,13 @@ TEST_CASE("compliance_rates 0: the expert under label noise does not pitch over 
     return f;
   };
   const Falls before = run(1.0), now = run(0.0);
-  MESSAGE("96 noisy-expert episodes: " << before.total << " falls (" << before.tilt << " tilts) with compliance_rates 1, "
-                                       << now.total << " (" << now.tilt << ") with 0; joint rates in double support up to "
+  MESSAGE("96 noisy-expert episodes: " << before.total << " falls (" << before.tilt
+                                       << " tilts in double support) with compliance_rates 1, " << now.total << " ("
+                                       << now.tilt << ") with 0; joint rates in double support up to "
                                        << before.worst_rate << " and " << now.worst_rate << " rad/s");
-  // (a third fewer at least: over rng seeds 6-10 it is 0.16-0.48 of them)
-  CHECK(now.tilt * 3 < before.tilt * 2);
-  CHECK(now.total < before.total);
+  // the pitch-overs with both feet down (over rng seeds 6-10: 8-12 with 1, 2-5 with 0)
+  CHECK(now.tilt <= before.tilt);
+  CHECK(now.worst_rate < before.worst_rate);
   // (the legs still move fast under noise; the rates stay within the velocity limits)
   CHECK(now.worst_ratio <= 1.0 + 1e-9);
 }

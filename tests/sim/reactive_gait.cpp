@@ -3,8 +3,9 @@
 // episode; its command is a function of the simulator's state (two gaits with different pasts
 // give the same command at the same state, bit for bit, where the scripted gait's do not); it
 // takes over a walk the scripted gait began, at any phase; it runs through the benchmark; as
-// the imitation expert its labels walk the task and depend on the state alone; and in double
-// support it pulls back a pelvis pushed beyond the wait's end.
+// the imitation expert its labels walk the task and depend on the state alone; in double
+// support it pulls back a pelvis pushed beyond the wait's end; and it steps off from a pelvis
+// leaning out over its feet.
 
 #include "cmoe/core/rng.hpp"
 #include "cmoe/sim/benchmark.hpp"
@@ -242,7 +243,8 @@ TEST_CASE("in double support the reactive gait pulls back a pelvis that has gone
         // the pelvis the command read (the plan less its one step) past the wait's end
         const double past = g.planned_pelvis().x() - r.velocity.x() * h.physics_dt() - h.foot(r.stance).position.x() -
                             g.config().window_back - 0.03;
-        INFO("seed " << seed << ", step " << i << ": " << past << " m past the wait's end, commanded " << r.velocity.x() << " m/s");
+        INFO("seed " << seed << ", step " << i << ": " << past << " m past the wait's end, commanded " << r.velocity.x()
+                     << " m/s");
         if (past > 1e-9) {
           ++pulled;
           CHECK(r.velocity.x() < 0);
@@ -260,4 +262,35 @@ TEST_CASE("in double support the reactive gait pulls back a pelvis that has gone
   MESSAGE("double-support commands " << waits << ", of them past the wait's end " << pulled);
   CHECK(waits > 300);
   CHECK(pulled > 5);
+}
+
+TEST_CASE("the reactive gait lifts a foot and walks from a pelvis leaning out over its feet") {
+  // both feet side by side and the pelvis 0.09-0.21 m ahead of them (the legs inclined back,
+  // the feet flat): the phase is past the window, where the swing's profile comes down. The
+  // pelvis waits halfway across the stance foot's window for the lift, so the swing begins;
+  // without that it ran on over the toes with both feet down
+  for (const double hip_pitch : {0.0, 0.1, 0.15, 0.2}) {
+    KinematicHarness h;
+    ResetSpec rs;
+    rs.x = 1.0;
+    rs.y = 1.5;
+    rs.q = Vector<double>::Zero(12);
+    for (int k = 0; k < 2; ++k) {
+      rs.q(6 * k + 0) = hip_pitch;
+      rs.q(6 * k + 3) = 0.3;
+      rs.q(6 * k + 4) = -(hip_pitch + 0.3);
+    }
+    h.reset(rs);
+    const double ahead = h.base_pose().position.x() - h.foot(0).position.x();
+    ReactiveGait g;
+    g.reset(h);
+    const ReactiveWalk w = walk_reactive(h, g, 3.0);
+    INFO("hip pitch " << hip_pitch << ", pelvis " << ahead << " m ahead of the feet: " << w.distance << " m, " << w.touchdowns
+                      << " touchdowns, tilt " << w.max_tilt << ", illegal contacts " << w.illegal);
+    CHECK(ahead > 0.08);
+    CHECK(w.illegal == 0);
+    CHECK(w.max_tilt < 0.2);
+    CHECK(w.touchdowns >= 6);
+    CHECK(w.distance > 0.9);
+  }
 }

@@ -19,9 +19,10 @@
 ///     zero-moment point stays under the pelvis (a velocity read back from the joints would
 ///     carry their noise, and following it would lock in every disturbance); in double support,
 ///     quasi-static in the harness, it slows only where it waits for its sideways shift, and
-///     where it has gone beyond the wait's end it is pulled back there;
-///     sideways and in height it is pulled towards the stance foot's inset and `base_height`
-///     above the feet's levels;
+///     where it has gone beyond the wait's end it is pulled back there; once the rear foot is
+///     to lift, it likewise stops halfway across the stance foot's window until that foot is
+///     off the ground; sideways and in height it is pulled towards the stance foot's inset and
+///     `base_height` above the feet's levels;
 ///   - the swing: the foothold is `step_length` ahead of the stance foot and `step_width` beside
 ///     it; the foot rises from a lift the harness takes as a lift-off at once (kLiftStart) to
 ///     `clearance` over the levels it leaves and aims for, moves over, once off the ground, at
@@ -255,6 +256,14 @@ class ReactiveGait {
       // on at the gait's speed: no acceleration in single support, so that the zero-moment
       // point stays under the pelvis (a velocity read from the joints would carry their noise)
       vx = c_.speed;
+      // while the swing foot is still on the ground (lifting), the pelvis goes no further than
+      // u = kLiftHold and is pulled back there from beyond: a pelvis that ran on over the
+      // stance foot's toes would leave the swing no phase to rise in (past kLandPhase its
+      // profile comes down), and the walk would stop with both feet down
+      if (s.contact[sw]) {
+        const double beyond = s.p.x() - (s.f[st].x() + c_.window_back + kLiftHold * window);
+        vx = beyond > 0 ? -std::min(kHoldSpeed, beyond / kHoldTime) : c_.speed * std::clamp(-beyond / kWait, 0.0, 1.0);
+      }
       y_goal = inset_y(s, r.stance);
       vy = (y_goal - s.p.y()) / kLateralTime;
       // the foothold: a step ahead of the stance foot, beside it
@@ -346,6 +355,7 @@ class ReactiveGait {
   static constexpr double kShiftTolerance = 0.015;  ///< the sideways shift done within this (m)
   static constexpr double kWait = 0.03;             ///< past the front window, the pelvis stops within this (m)
   static constexpr double kHoldTime = 0.05, kHoldSpeed = 0.3;  ///< beyond the stop, pulled back (s, m/s)
+  static constexpr double kLiftHold = 0.5;  ///< with the swing foot still down, the pelvis stops at this u
   static constexpr double kLateralTime = 0.05, kLateralSpeed = 1.0;  ///< s, m/s
   static constexpr double kHeightTime = 0.1, kHeightSpeed = 0.5;     ///< s, m/s
   static constexpr double kMinSpeed = 0.1;          ///< the swing's timing at least at this pelvis speed (m/s)
