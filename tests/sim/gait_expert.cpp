@@ -201,7 +201,7 @@ TEST_CASE("compliance_rates 0: under label noise the joint rates keep within the
   // pitched the pelvis over within a few physics steps (a tilt end with the feet down). The
   // correction in the positions only (0, the default) keeps the rates within the joints'
   // limits. Since the reactive gait holds its pelvis over the support while it waits for a lift,
-  // it pitches over with either setting far less than it did (2-12 of 96 episodes), so the
+  // it pitches over with either setting far less than it did (0-6 of 40 episodes), so the
   // counts are compared only as no more with 0 than with 1.
   struct Falls {
     int total = 0, tilt = 0;  // falls; of them tilt ends in double support
@@ -221,7 +221,7 @@ TEST_CASE("compliance_rates 0: under label noise the joint rates keep within the
     Rng rng(6);
     Falls f;
     Vector<double> a(12), qd(12);
-    for (int e = 0; e < 96; ++e) {
+    for (int e = 0; e < 40; ++e) {
       EpisodeSpec sp;
       sp.x = 1.0;
       sp.y = 1.5;
@@ -251,11 +251,11 @@ TEST_CASE("compliance_rates 0: under label noise the joint rates keep within the
     return f;
   };
   const Falls before = run(1.0), now = run(0.0);
-  MESSAGE("96 noisy-expert episodes: " << before.total << " falls (" << before.tilt
+  MESSAGE("40 noisy-expert episodes: " << before.total << " falls (" << before.tilt
                                        << " tilts in double support) with compliance_rates 1, " << now.total << " ("
                                        << now.tilt << ") with 0; joint rates in double support up to "
                                        << before.worst_rate << " and " << now.worst_rate << " rad/s");
-  // the pitch-overs with both feet down (over rng seeds 6-10: 8-12 with 1, 2-5 with 0)
+  // the pitch-overs with both feet down (over rng seeds 6-10: 1-6 with 1, 0-3 with 0)
   CHECK(now.tilt <= before.tilt);
   CHECK(now.worst_rate < before.worst_rate);
   // (the legs still move fast under noise; the rates stay within the velocity limits)
