@@ -5,7 +5,7 @@
 // takes over a walk the scripted gait began, at any phase; it runs through the benchmark; as
 // the imitation expert its labels walk the task and depend on the state alone; in double
 // support it pulls back a pelvis pushed beyond the wait's end; and it steps off from a pelvis
-// leaning out over its feet.
+// leaning out over its feet; and after a late lift it starts the pelvis from rest.
 
 #include "cmoe/core/rng.hpp"
 #include "cmoe/sim/benchmark.hpp"
@@ -288,6 +288,70 @@ TEST_CASE("the reactive gait lifts a foot and walks from a pelvis leaning out ov
     INFO("hip pitch " << hip_pitch << ", pelvis " << ahead << " m ahead of the feet: " << w.distance << " m, " << w.touchdowns
                       << " touchdowns, tilt " << w.max_tilt << ", illegal contacts " << w.illegal);
     CHECK(ahead > 0.08);
+    CHECK(w.illegal == 0);
+    CHECK(w.max_tilt < 0.2);
+    CHECK(w.touchdowns >= 6);
+    CHECK(w.distance > 0.9);
+  }
+}
+
+TEST_CASE("after a late lift the reactive gait starts the pelvis from rest as the swing foot comes over") {
+  // the pelvis at rest halfway across the left foot's window, inset over it; the right foot a
+  // step behind (0.15 or 0.2 m) and off the ground: the state a lift the pelvis waited for
+  // leaves (a foot that lifted on time would be at the stance foot by now). The pelvis starts
+  // slowly and speeds up as the swing foot catches up (never slowing by more than 0.01 m/s on
+  // the way); it used to be sent on at `speed` at once
+  const ScriptedGaitConfig c;
+  const double window = c.window_front - c.window_back;
+  for (const double behind : {0.15, 0.2}) {
+    KinematicHarness stand = standing_harness();
+    const LegGeometry geo = stand.leg_geometry();
+    Eigen::Matrix<double, 12, 1> q0;
+    stand.joint_positions(q0);
+    LegFrames L;
+    leg_forward_kinematics(geo, 1, q0.data(), L);
+    const double fx = -(c.window_back + 0.5 * window);  // the left foot's frame behind the pelvis
+    const double fz = L.foot.z() + 0.05;                 // (the pelvis lower than standing: the rear leg reaches)
+    ResetSpec rs;
+    rs.x = 1.0;
+    rs.y = 1.5;
+    rs.q = Vector<double>::Zero(12);
+    double q[6];
+    CHECK(leg_inverse_kinematics(geo, 1, Eigen::Vector3d(fx, c.inset, fz), 0, 0, q, 50) < 1e-6);
+    for (int i = 0; i < 6; ++i) rs.q(i) = q[i];
+    CHECK(leg_inverse_kinematics(geo, -1, Eigen::Vector3d(fx - behind, c.inset - c.step_width, fz + 0.01), 0, 0, q, 50) < 1e-6);
+    for (int i = 0; i < 6; ++i) rs.q(6 + i) = q[i];
+    KinematicHarness h;
+    h.reset(rs);
+    REQUIRE(h.foot(0).contact);
+    REQUIRE_FALSE(h.foot(1).contact);
+    ReactiveGait g;
+    g.reset(h);
+    JointCommand cmd = JointCommand::zeros(12);
+    g.command(h, cmd);
+    INFO("right foot " << behind << " m behind the left, phase " << g.reading().phase << ": first command "
+                       << g.reading().velocity.x() << " m/s");
+    CHECK(g.reading().single);
+    CHECK(g.reading().stance == 0);
+    CHECK(g.reading().phase == doctest::Approx(0.5).epsilon(0.02));
+    CHECK(g.reading().velocity.x() < 0.5 * c.speed);
+    // on to the landing the command grows, and it reaches the speed
+    double last = g.reading().velocity.x(), top = last;
+    bool fell_back = false;
+    const Index touchdowns = h.events().touchdowns;
+    for (int i = 0; i < 200 && h.events().touchdowns == touchdowns; ++i) {
+      h.set_joint_command(cmd);
+      h.step();
+      g.command(h, cmd);
+      if (g.reading().velocity.x() < last - 0.01) fell_back = true;
+      last = g.reading().velocity.x();
+      top = std::max(top, last);
+    }
+    CHECK_FALSE(fell_back);
+    CHECK(top == doctest::Approx(c.speed));
+    // and the walk goes on
+    const ReactiveWalk w = walk_reactive(h, g, 3.0);
+    INFO("then " << w.distance << " m, " << w.touchdowns << " touchdowns, tilt " << w.max_tilt);
     CHECK(w.illegal == 0);
     CHECK(w.max_tilt < 0.2);
     CHECK(w.touchdowns >= 6);

@@ -21,7 +21,9 @@
 ///     quasi-static in the harness, it slows only where it waits for its sideways shift, and
 ///     where it has gone beyond the wait's end it is pulled back there; once the rear foot is
 ///     to lift, it likewise stops halfway across the stance foot's window until that foot is
-///     off the ground; sideways and in height it is pulled towards the stance foot's inset and
+///     off the ground, and a swing foot that lags well behind where a lift on time would have
+///     brought it slows the pelvis (so that after a late lift it starts from rest as the foot
+///     comes over, not at `speed` at once); sideways and in height it is pulled towards the stance foot's inset and
 ///     `base_height` above the feet's levels;
 ///   - the swing: the foothold is `step_length` ahead of the stance foot and `step_width` beside
 ///     it; the foot rises from a lift the harness takes as a lift-off at once (kLiftStart) to
@@ -200,6 +202,13 @@ class ReactiveGait {
     return detail::pelvis_reach_height(geometry_, c_.leg_reach, f, k, x, y);
   }
 
+  // the pelvis's forward velocity where it is to stop: `past` beyond the stop it is pulled back
+  // there (at its distance over kHoldTime, at most kHoldSpeed); before it, `speed` scaled down
+  // to 0 over the last kWait
+  double held_speed(double past) const {
+    return past > 0 ? -std::min(kHoldSpeed, past / kHoldTime) : c_.speed * std::clamp(-past / kWait, 0.0, 1.0);
+  }
+
   // the support, the phase, the foothold (into reading_) and the pelvis's velocity v
   template <class Sim>
   void decide(const Sim& h, State& s, Eigen::Vector3d& v) {
@@ -237,9 +246,7 @@ class ReactiveGait {
         // quasi-static: towards the speed, slowing where the pelvis waits for its sideways
         // shift, and back to the wait's end where it has gone beyond it (errors in the joints
         // would otherwise ratchet it forward, past the front foot's toes, while it waits)
-        const double beyond = s.p.x() - (xe + kWait);
-        vx = beyond > 0 ? -std::min(kHoldSpeed, beyond / kHoldTime)
-                        : c_.speed * std::clamp(1.0 - (s.p.x() - xe) / kWait, 0.0, 1.0);
+        vx = held_speed(s.p.x() - (xe + kWait));
         // the shift's own rate as the pelvis moves on, and the error pulled in
         const double u = lambda, ds = 30 * u * u * (1 - u) * (1 - u);  // d smoother / d lambda
         const double ff = lambda > 0 && lambda < 1 ? ds * (yb - ya) * vx / D : 0.0;
@@ -260,16 +267,24 @@ class ReactiveGait {
       // u = kLiftHold and is pulled back there from beyond: a pelvis that ran on over the
       // stance foot's toes would leave the swing no phase to rise in (past kLandPhase its
       // profile comes down), and the walk would stop with both feet down
-      if (s.contact[sw]) {
-        const double beyond = s.p.x() - (s.f[st].x() + c_.window_back + kLiftHold * window);
-        vx = beyond > 0 ? -std::min(kHoldSpeed, beyond / kHoldTime) : c_.speed * std::clamp(-beyond / kWait, 0.0, 1.0);
-      }
+      if (s.contact[sw]) vx = held_speed(s.p.x() - (s.f[st].x() + c_.window_back + kLiftHold * window));
       y_goal = inset_y(s, r.stance);
       vy = (y_goal - s.p.y()) / kLateralTime;
       // the foothold: a step ahead of the stance foot, beside it
       const double x = s.f[st].x() + c_.step_length;
       const double y = s.f[st].y() - (r.stance == 0 ? 1.0 : -1.0) * c_.step_width;
       r.foothold = Eigen::Vector3d(x, y, ground_level(h, x, y) + geometry_.sole_depth());
+      // a swing behind its time holds the pelvis back. A foot that lifted on time (at u = 0, a
+      // step behind the stance foot) and came over evenly to reach the foothold at kLandPhase is
+      // at `on_time` when the pelvis is at u, up to the lift hold (u = kLiftHold, 0.035 m ahead
+      // of the stance foot with the default gait); a swing foot behind that by more than
+      // kLagFree slows the pelvis, to rest kLagSpan further. After a late lift (the lift hold's
+      // pelvis at rest, the rear foot a step behind) the pelvis thus starts slowly and speeds up
+      // as the foot comes over, where `speed` at once would put the zero-moment point behind
+      // the stance heel; a foot that lifted on time lags less (at most 0.065 m in the walk on
+      // flat ground without noise)
+      const double on_time = s.f[st].x() - c_.step_length + 2 * c_.step_length * std::clamp(r.phase, 0.0, kLiftHold) / kLandPhase;
+      vx = std::min(vx, c_.speed * std::clamp(1.0 - (on_time - s.f[sw].x() - kLagFree) / kLagSpan, 0.0, 1.0));
       // the pelvis height: between the stance foot's level and the foothold's
       const double la = level_st, lb = r.foothold.z() - geometry_.sole_depth();
       const double xa = s.f[st].x() + kSoleCentre, xb = x + kSoleCentre;
@@ -356,6 +371,8 @@ class ReactiveGait {
   static constexpr double kWait = 0.03;             ///< past the front window, the pelvis stops within this (m)
   static constexpr double kHoldTime = 0.05, kHoldSpeed = 0.3;  ///< beyond the stop, pulled back (s, m/s)
   static constexpr double kLiftHold = 0.5;  ///< with the swing foot still down, the pelvis stops at this u
+  static constexpr double kLagFree = 0.08, kLagSpan = 0.2;  ///< a swing behind its time by more than kLagFree slows
+                                                            ///< the pelvis, to rest at kLagFree + kLagSpan (m)
   static constexpr double kLateralTime = 0.05, kLateralSpeed = 1.0;  ///< s, m/s
   static constexpr double kHeightTime = 0.1, kHeightSpeed = 0.5;     ///< s, m/s
   static constexpr double kMinSpeed = 0.1;          ///< the swing's timing at least at this pelvis speed (m/s)
