@@ -23,8 +23,8 @@
 ///     to lift, it likewise stops halfway across the stance foot's window until that foot is
 ///     off the ground, and a swing foot that lags well behind where a lift on time would have
 ///     brought it slows the pelvis (so that after a late lift it starts from rest as the foot
-///     comes over, not at `speed` at once); sideways and in height it is pulled towards the stance foot's inset and
-///     `base_height` above the feet's levels;
+///     comes over, not at `speed` at once); sideways and in height it is pulled towards the
+///     stance foot's inset and `base_height` above the feet's levels;
 ///   - the swing: the foothold is `step_length` ahead of the stance foot and `step_width` beside
 ///     it; the foot rises from a lift the harness takes as a lift-off at once (kLiftStart) to
 ///     `clearance` over the levels it leaves and aims for, moves over, once off the ground, at
