@@ -170,6 +170,13 @@ if(TARGET cmoe_benchmark)
            COMMAND cmoe_benchmark ${PROJECT_SOURCE_DIR}/models/cmoe_small_harness.cmoe --robots 2 --seconds 1
                    --terrains flat,gap)
   set_tests_properties(tool_cmoe_benchmark_shipped_model PROPERTIES PASS_REGULAR_EXPRESSION "cmoe_small_harness.cmoe in the kinematic harness.*\ngap ")
+  # the demo's policy walks: of 50 flat runways (20 s at 0.8 m/s, observation noise on, one
+  # thread) it passes some (models/README.md: 0.25 of 100); the PPO-trained one passes none
+  add_test(NAME tool_cmoe_benchmark_dagger_model_walks
+           COMMAND cmoe_benchmark ${PROJECT_SOURCE_DIR}/models/cmoe_dagger_harness.cmoe --robots 50 --terrains flat
+                   --threads 1)
+  set_tests_properties(tool_cmoe_benchmark_dagger_model_walks PROPERTIES
+                       PASS_REGULAR_EXPRESSION "cmoe_dagger_harness.cmoe in the kinematic harness.*\nflat +(1\\.|0\\.[1-9]|0\\.0[1-9]|0\\.00[1-9])")
   # a gait parameter by name reaches the scripted controller (and is named in the header)
   add_test(NAME tool_cmoe_benchmark_gait_override
            COMMAND cmoe_benchmark --controller aware --gait clearance=0.09 --robots 2 --seconds 1 --terrains flat)
@@ -494,6 +501,17 @@ if(TARGET cmoe_train)
                      --robots 2 --seconds 1 --threads 1 -- --steps 4)
     set_tests_properties(tool_reproduce PROPERTIES PASS_REGULAR_EXPRESSION "\\| slope \\| .* \\| .* \\|.*summary.md")
   endif()
+endif()
+
+# the DAgger recipe of the shipped policy (tools/dagger.sh) end to end at a toy size: the
+# clone and one round, each model written and benchmarked
+find_program(CMOE_BASH bash)
+if(TARGET cmoe_reward_probe AND TARGET cmoe_benchmark AND CMOE_BASH AND CMOE_SYSTEM_PYTHON AND CMOE_EXTERNAL_TESTS)
+  add_test(NAME tool_dagger_toy
+           COMMAND ${CMOE_BASH} -c "rm -rf \"$1\" && bash \"$0\" --toy --rounds 1 --build \"$2\" --out \"$1\""
+                   ${PROJECT_SOURCE_DIR}/tools/dagger.sh ${CMOE_TEST_TMP_DIR}/dagger ${PROJECT_BINARY_DIR})
+  set_tests_properties(tool_dagger_toy PROPERTIES SKIP_RETURN_CODE 77
+                       PASS_REGULAR_EXPRESSION "epoch 1: training mse.*\nslope .*epoch 1: training mse.*\nslope .*dagger.sh: [^\n]*/md1.cmoe\n")
 endif()
 
 # ---- the MuJoCo adapter: the contract checks, kinematics, heightfield, parity with the harness ----

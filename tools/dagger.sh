@@ -1,0 +1,135 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: BSD-3-Clause
+# Imitation of the reactive gait by DAgger, offline: the rounds that made the shipped DAgger
+# policy (models/README.md), each step skipped where its output exists, so that an interrupted
+# run picks up where it stopped.
+#
+#   bash tools/dagger.sh [--build DIR] [--out DIR] [--rounds K] [--from MODEL] [--print] [--toy]
+#
+# --print lists the commands instead of running them; --toy runs the same chain at a size that
+# only checks it runs (6 episodes of 60 steps per dump, one epoch per fit, 4 robots for 2 s).
+#
+#   clone     the noisy expert's own states (512 episodes of the training task on flat ground,
+#             noise of std 0.2 on its actions, the labels its noise-free commands), fitted from
+#             MODEL (default models/cmoe_small_harness.cmoe: the network's shape and the
+#             estimators it keeps) for 10 epochs: OUT/en1.bin, OUT/me.cmoe
+#   round k   the last model run on the training task (the episodes in the table below), the
+#             states it visits labelled by the expert (OUT/dgK.bin; dgKf.bin and dgKs.bin for
+#             flat ground and the slope), and the model fitted again, from itself, on every
+#             dump so far: OUT/mdK.cmoe
+#
+# After each model, its benchmark on flat ground and the slope (100 robots, one thread) goes
+# to OUT/<model>.bench. The probe and the benchmark are deterministic for the same arguments;
+# the fit is PyTorch's on the CPU with OMP_NUM_THREADS=2 (tools/fit_policy.py, --seed 0).
+# The dumps take about 1.5 GB by round 5; a round takes 10-15 minutes on two cores.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+build=build/release out=runs/dagger rounds=8 from=models/cmoe_small_harness.cmoe print=0 toy=0
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --build) build=$2; shift 2 ;;
+    --out) out=$2; shift 2 ;;
+    --rounds) rounds=$2; shift 2 ;;
+    --from) from=$2; shift 2 ;;
+    --print) print=1; shift ;;
+    --toy) toy=1; shift ;;
+    -h|--help) sed -n '3,24p' "$0"; exit 0 ;;
+    *) echo "dagger.sh: unknown argument '$1' (--help)" >&2; exit 2 ;;
+  esac
+done
+
+# round k: its dumps ("seed episodes steps terrain difficulty", separated by ';') | epochs |
+# the fit's learning rate
+table=(
+  "2 256 500 flat 0|8|1e-3"
+  "3 256 500 flat 0|8|1e-3"
+  "4 256 500 flat 0|8|1e-3"
+  "5 256 500 flat 0|6|1e-3"
+  "7 192 1000 flat 0;8 128 1000 slope 0.5|5|1e-3"
+  "9 192 1000 flat 0;10 128 1000 slope 0.5|4|5e-4"
+  "11 192 1000 flat 0;12 128 1000 slope 0.5|3|5e-4"
+  "13 192 1000 flat 0;14 128 1000 slope 0.5|3|5e-4"
+)
+if ! [[ "$rounds" =~ ^[0-9]+$ ]] || [ "$rounds" -gt "${#table[@]}" ]; then
+  echo "dagger.sh: --rounds: 0 to ${#table[@]}" >&2
+  exit 2
+fi
+for t in cmoe_reward_probe cmoe_benchmark; do
+  if [ "$print" = 0 ] && [ ! -x "$build/tools/$t" ]; then
+    echo "dagger.sh: $build/tools/$t missing; build it first:" >&2
+    echo "  cmake -S . -B $build -DCMAKE_BUILD_TYPE=Release && cmake --build $build -j2 --target cmoe_reward_probe cmoe_benchmark" >&2
+    exit 2
+  fi
+done
+[ "$print" = 1 ] || mkdir -p "$out"
+export OMP_NUM_THREADS=2 OMP_WAIT_POLICY=passive
+probe=("$build/tools/cmoe_reward_probe" --disturbances off --expert-kind reactive --std 0.2)
+bench=(--robots 100 --terrains flat,slope --threads 1)
+[ "$toy" = 1 ] && bench=(--robots 4 --seconds 2 --terrains flat,slope --threads 1)
+
+fit() {  # from dumps to epochs [fit_policy flags]
+  local from=$1 dumps=$2 to=$3 epochs=$4
+  shift 4
+  [ "$toy" = 1 ] && epochs=1
+  if [ "$print" = 1 ]; then
+    echo "/usr/bin/python3 tools/fit_policy.py $from $dumps $to --epochs $epochs --batch 512 $*"
+    echo "$build/tools/cmoe_benchmark $to ${bench[*]}"
+    return 0
+  fi
+  if [ -f "$to" ]; then echo "dagger.sh: $to fitted"; return 0; fi
+  rm -f "$to.part"
+  # (exit status 1 with the model written: the training mse ended above the start's, as it
+  # may from a model already fitted to most of the data; the model is still the round's)
+  local status=0
+  /usr/bin/python3 tools/fit_policy.py "$from" "$dumps" "$to.part" --epochs "$epochs" --batch 512 "$@" > "$to.fit.log" || status=$?
+  if [ "$status" = 77 ]; then
+    echo "dagger.sh: torch is not importable (python3-torch)" >&2
+    exit 77
+  fi
+  if [ "$status" -gt 1 ] || [ ! -f "$to.part" ]; then
+    echo "dagger.sh: fitting $to failed (see $to.fit.log)" >&2
+    return 1
+  fi
+  mv "$to.part" "$to"
+  tail -n 2 "$to.fit.log" | head -n 1
+  "$build/tools/cmoe_benchmark" "$to" "${bench[@]}" > "$to.bench"
+  tail -n 2 "$to.bench"
+}
+dump() {  # file log probe-args...
+  local file=$1 log=$2
+  shift 2
+  local args=("$@")
+  if [ "$toy" = 1 ]; then  # (the episodes' and steps' values replaced)
+    local steps=0
+    for ((i = 0; i + 1 < ${#args[@]}; ++i)); do
+      case "${args[$i]}" in --episodes) args[$((i + 1))]=6 ;; --steps) args[$((i + 1))]=60; steps=1 ;; esac
+    done
+    [ "$steps" = 1 ] || args+=(--steps 60)
+  fi
+  set -- "${args[@]}"
+  if [ "$print" = 1 ]; then echo "${probe[*]} $* --dump-labels $file"; return 0; fi
+  [ -f "$file" ] && return 0
+  "${probe[@]}" "$@" --dump-labels "$file.part" > "$log" || { echo "dagger.sh: the probe failed (see $log)" >&2; return 1; }
+  mv "$file.part" "$file"
+}
+
+dump "$out/en1.bin" "$out/en1.log" --episodes 512 --seed 1 --dump-noisy
+dumps=$out/en1.bin
+fit "$from" "$dumps" "$out/me.cmoe" 10
+model=$out/me.cmoe
+for ((k = 1; k <= rounds; ++k)); do
+  IFS='|' read -r runs epochs lr <<< "${table[$((k - 1))]}"
+  IFS=';' read -r -a parts <<< "$runs"
+  for p in "${parts[@]}"; do
+    read -r seed episodes steps terrain difficulty <<< "$p"
+    name=dg$k
+    [ "${#parts[@]}" -gt 1 ] && name=$name${terrain:0:1}  # (dg5f, dg5s: flat, slope)
+    dump "$out/$name.bin" "$out/$name.log" --episodes "$episodes" --steps "$steps" --seed "$seed" \
+      --terrain "$terrain" --difficulty "$difficulty" --policy "$model"
+    dumps=$dumps,$out/$name.bin
+  done
+  fit "$model" "$dumps" "$out/md$k.cmoe" "$epochs" --lr "$lr"
+  model=$out/md$k.cmoe
+done
+[ "$print" = 1 ] || echo "dagger.sh: $model"
