@@ -6,6 +6,8 @@
 #
 #   bash tools/dagger.sh [--build DIR] [--out DIR] [--rounds K] [--from MODEL] [--print] [--toy]
 #
+# --rounds K: 0 (the clone) to 8; 7, the default, made the shipped policy (round 8 did no
+# better: docs/results.md).
 # --print lists the commands instead of running them; --toy runs the same chain at a size that
 # only checks it runs (6 episodes of 60 steps per dump, one epoch per fit, 4 robots for 2 s).
 #
@@ -21,11 +23,12 @@
 # After each model, its benchmark on flat ground and the slope (100 robots, one thread) goes
 # to OUT/<model>.bench. The probe and the benchmark are deterministic for the same arguments;
 # the fit is PyTorch's on the CPU with OMP_NUM_THREADS=2 (tools/fit_policy.py, --seed 0).
-# The dumps take about 1.5 GB by round 5; a round takes 10-15 minutes on two cores.
+# The dumps take about 2 GB by round 7; a round takes 10-20 minutes on two cores, the fits
+# growing with the data set.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-build=build/release out=runs/dagger rounds=8 from=models/cmoe_small_harness.cmoe print=0 toy=0
+build=build/release out=runs/dagger rounds=7 from=models/cmoe_small_harness.cmoe print=0 toy=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --build) build=$2; shift 2 ;;
@@ -34,7 +37,7 @@ while [ $# -gt 0 ]; do
     --from) from=$2; shift 2 ;;
     --print) print=1; shift ;;
     --toy) toy=1; shift ;;
-    -h|--help) sed -n '3,24p' "$0"; exit 0 ;;
+    -h|--help) sed -n '3,27p' "$0"; exit 0 ;;
     *) echo "dagger.sh: unknown argument '$1' (--help)" >&2; exit 2 ;;
   esac
 done

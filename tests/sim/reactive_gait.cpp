@@ -5,7 +5,8 @@
 // takes over a walk the scripted gait began, at any phase; it runs through the benchmark; as
 // the imitation expert its labels walk the task and depend on the state alone; in double
 // support it pulls back a pelvis pushed beyond the wait's end; and it steps off from a pelvis
-// leaning out over its feet; and after a late lift it starts the pelvis from rest.
+// leaning out over its feet; after a late lift it starts the pelvis from rest; and with
+// swing_floor it does not put the swing foot down short on a slope's crest.
 
 #include "cmoe/core/rng.hpp"
 #include "cmoe/sim/benchmark.hpp"
@@ -357,4 +358,65 @@ TEST_CASE("after a late lift the reactive gait starts the pelvis from rest as th
     CHECK(w.touchdowns >= 6);
     CHECK(w.distance > 0.9);
   }
+}
+
+TEST_CASE("with swing_floor the reactive gait does not step short over a slope's crest") {
+  // the slope runway at difficulty 0.5 (10 deg): up over x = 2-8 m, level to 9 m, down to 15 m;
+  // the training task's speed. Without the floor the swing's descent aims at the lower foothold's
+  // level from above the crest and the foot comes down on the crest, a step of a few centimetres
+  struct Crossing {
+    int short_steps = 0, steps = 0;
+    double x = 0;
+  };
+  auto cross = [](double floor, std::uint64_t seed) {
+    ScriptedGaitConfig c;
+    c.speed = 0.7;
+    c.swing_speed = 3.0;
+    c.swing_floor = floor;
+    REQUIRE(validate(c).ok());
+    Rng trng(seed);
+    KinematicHarness h = standing_harness(std::make_shared<Heightfield>(make_runway(TerrainType::Slope, 0.5, trng).field));
+    ReactiveGait g(c);
+    g.reset(h);
+    JointCommand cmd = JointCommand::zeros(12);
+    std::array<bool, 2> was{{true, true}};
+    Crossing out;
+    for (int i = 0; i < 4000; ++i) {
+      g.command(h, cmd);
+      h.set_joint_command(cmd);
+      h.step();
+      for (int k = 0; k < 2; ++k) {
+        const bool now = h.foot(k).contact;
+        const double x = h.foot(k).position.x();
+        if (now && !was[static_cast<std::size_t>(k)] && h.foot(1 - k).contact && x > 8.5 && x < 11) {
+          ++out.steps;
+          if (x - h.foot(1 - k).position.x() < 0.1) ++out.short_steps;
+        }
+        was[static_cast<std::size_t>(k)] = now;
+      }
+      if (h.illegal_contacts() > 0 || projected_gravity_wxyz(h.base_pose().quat_wxyz).head<2>().norm() > 0.84) break;
+    }
+    out.x = h.base_pose().position.x();
+    return out;
+  };
+  int short_without = 0, short_with = 0, past_with = 0, steps_with = 0;
+  for (std::uint64_t seed : {100u, 101u, 103u}) {
+    const Crossing a = cross(0.0, seed), b = cross(0.02, seed);
+    MESSAGE("runway " << seed << ": without the floor " << a.short_steps << " short of " << a.steps << " steps over the crest, to x "
+                      << a.x << "; with it " << b.short_steps << " of " << b.steps << ", to x " << b.x);
+    short_without += a.short_steps;
+    short_with += b.short_steps;
+    steps_with += b.steps;
+    past_with += b.x > 11 ? 1 : 0;
+  }
+  CHECK(short_without >= 3);
+  CHECK(steps_with >= 15);
+  CHECK(short_with == 0);
+  CHECK(past_with >= 2);
+
+  ScriptedGaitConfig bad;
+  bad.swing_floor = bad.clearance;
+  CHECK_FALSE(validate(bad).ok());
+  CHECK(set_gait_parameter(bad, "swing_floor", 0.01).ok());
+  CHECK(bad.swing_floor == 0.01);
 }

@@ -36,9 +36,9 @@
 /// ground ahead (the height map), not on a clock or a history.
 ///
 /// Stated limits: the flat-ground gait only (nominal footholds: no search for level ground, no
-/// clearance over the ground between footholds, no landing in a slope's plane), so rough ground
-/// and gentle slopes, not stairs, gaps or hurdles; no turning; the lateral footholds follow
-/// the stance foot (no walking line).
+/// clearance over the ground between footholds but the ground under the swing foot with
+/// `swing_floor`, no landing in a slope's plane), so rough ground and slopes, not stairs, gaps
+/// or hurdles; no turning; the lateral footholds follow the stance foot (no walking line).
 
 #include "cmoe/core/types.hpp"
 #include "cmoe/robot/robot_state.hpp"
@@ -60,8 +60,8 @@ namespace cmoe {
 
 /// The reactive gait (see the file comment). It reads the same configuration as the scripted
 /// gait and uses speed, step_length, step_width, base_height, leg_reach, clearance,
-/// window_back, window_front, inset, swing_speed and tracking_bandwidth; the rest are the
-/// scripted gait's. Call reset() after the simulator is reset (it takes the heading), then
+/// window_back, window_front, inset, swing_speed, tracking_bandwidth and swing_floor; the rest
+/// are the scripted gait's. Call reset() after the simulator is reset (it takes the heading), then
 /// command() before every physics step. The configuration is taken as given (validate() it).
 class ReactiveGait {
  public:
@@ -358,6 +358,9 @@ class ReactiveGait {
     } else {
       z = goal.z() + kApproach - kApproachSpeed * (ut - kLandPhase) / rate;
     }
+    // (and before the landing phase, not below swing_floor over the ground under it: over a
+    // crest the descent to a lower foothold would otherwise put the foot down short of it)
+    if (c_.swing_floor > 0 && ut < kLandPhase) z = std::max(z, under + sole + c_.swing_floor);
     p.z() = z;
     return p;
   }

@@ -96,6 +96,12 @@ struct ScriptedGaitConfig {
   /// landed where it stands, so the phase moves on to the other foot whether the robot stepped
   /// or not (unlifted_landings()). A gait that drives the robot itself lifts its feet in time.
   double lift_wait = 0.0;
+  /// Reactive gait: before its landing phase the swing sole stays at least this far above the
+  /// highest ground under it (m), so that over a crest it does not come down on the ground it
+  /// leaves on its way to a lower foothold (it did, a short step, on the slope's way down). 0,
+  /// the default: off, the descent aims at the foothold's level wherever the foot is (the
+  /// labels of the shipped DAgger policy were made so).
+  double swing_floor = 0.0;
 };
 
 inline Status validate(const ScriptedGaitConfig& c) {
@@ -120,6 +126,8 @@ inline Status validate(const ScriptedGaitConfig& c) {
     return make_error(ErrorCode::OutOfRange, "level_tolerance", "in (0, 0.2)", std::to_string(c.level_tolerance));
   if (!(c.lift_wait >= 0 && c.lift_wait < 0.5))
     return make_error(ErrorCode::OutOfRange, "lift_wait", "in [0, 0.5)", std::to_string(c.lift_wait));
+  if (!(c.swing_floor >= 0 && c.swing_floor < c.clearance))
+    return make_error(ErrorCode::OutOfRange, "swing_floor", "in [0, clearance)", std::to_string(c.swing_floor));
   if (!(c.inset >= 0 && c.inset < c.step_width))
     return make_error(ErrorCode::OutOfRange, "inset", "in [0, step_width)", std::to_string(c.inset));
   return {};
@@ -148,7 +156,8 @@ inline Status set_gait_parameter(ScriptedGaitConfig& c, const std::string& name,
                                                     {"min_step", &c.min_step},
                                                     {"max_step", &c.max_step},
                                                     {"level_tolerance", &c.level_tolerance},
-                                                    {"lift_wait", &c.lift_wait}};
+                                                    {"lift_wait", &c.lift_wait},
+                                                    {"swing_floor", &c.swing_floor}};
   std::string known;
   for (const auto& [n, field] : fields) {
     if (name == n) {
