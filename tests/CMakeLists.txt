@@ -171,7 +171,7 @@ if(TARGET cmoe_benchmark)
                    --terrains flat,gap)
   set_tests_properties(tool_cmoe_benchmark_shipped_model PROPERTIES PASS_REGULAR_EXPRESSION "cmoe_small_harness.cmoe in the kinematic harness.*\ngap ")
   # the demo's policy walks: of 50 flat runways (20 s at 0.8 m/s, observation noise on, one
-  # thread) it passes some (models/README.md: 0.25 of 100); the PPO-trained one passes none
+  # thread) it passes some (models/README.md: 34 of 100); the PPO-trained one passes none
   add_test(NAME tool_cmoe_benchmark_dagger_model_walks
            COMMAND cmoe_benchmark ${PROJECT_SOURCE_DIR}/models/cmoe_dagger_harness.cmoe --robots 50 --terrains flat
                    --threads 1)

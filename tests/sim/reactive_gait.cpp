@@ -43,9 +43,14 @@ KinematicHarness standing_harness(std::shared_ptr<const Heightfield> terrain = n
   return h;
 }
 
-// `seconds` of gait g commanding harness h from where it is
-template <class Gait>
-ReactiveWalk walk_reactive(KinematicHarness& h, Gait& g, double seconds) {
+struct NoStepHook {
+  void operator()(const KinematicHarness&) const {}
+};
+
+// `seconds` of gait g commanding harness h from where it is, up to a fall; on_step(h) after
+// every physics step
+template <class Gait, class OnStep = NoStepHook>
+ReactiveWalk walk_reactive(KinematicHarness& h, Gait& g, double seconds, OnStep on_step = {}) {
   JointCommand cmd = JointCommand::zeros(12);
   ReactiveWalk w;
   const double x0 = h.base_pose().position.x();
@@ -55,6 +60,7 @@ ReactiveWalk walk_reactive(KinematicHarness& h, Gait& g, double seconds) {
     g.command(h, cmd);
     h.set_joint_command(cmd);
     h.step();
+    on_step(static_cast<const KinematicHarness&>(h));
     w.max_tilt = std::max(w.max_tilt, projected_gravity_wxyz(h.base_pose().quat_wxyz).head<2>().norm());
     w.illegal = std::max(w.illegal, h.illegal_contacts());
     if (w.illegal > 0 || w.max_tilt > 0.84) break;
@@ -378,24 +384,19 @@ TEST_CASE("with swing_floor the reactive gait does not step short over a slope's
     KinematicHarness h = standing_harness(std::make_shared<Heightfield>(make_runway(TerrainType::Slope, 0.5, trng).field));
     ReactiveGait g(c);
     g.reset(h);
-    JointCommand cmd = JointCommand::zeros(12);
     std::array<bool, 2> was{{true, true}};
     Crossing out;
-    for (int i = 0; i < 4000; ++i) {
-      g.command(h, cmd);
-      h.set_joint_command(cmd);
-      h.step();
+    walk_reactive(h, g, 20.0, [&](const KinematicHarness& s) {
       for (int k = 0; k < 2; ++k) {
-        const bool now = h.foot(k).contact;
-        const double x = h.foot(k).position.x();
-        if (now && !was[static_cast<std::size_t>(k)] && h.foot(1 - k).contact && x > 8.5 && x < 11) {
+        const bool now = s.foot(k).contact;
+        const double x = s.foot(k).position.x();
+        if (now && !was[static_cast<std::size_t>(k)] && s.foot(1 - k).contact && x > 8.5 && x < 11) {
           ++out.steps;
-          if (x - h.foot(1 - k).position.x() < 0.1) ++out.short_steps;
+          if (x - s.foot(1 - k).position.x() < 0.1) ++out.short_steps;
         }
         was[static_cast<std::size_t>(k)] = now;
       }
-      if (h.illegal_contacts() > 0 || projected_gravity_wxyz(h.base_pose().quat_wxyz).head<2>().norm() > 0.84) break;
-    }
+    });
     out.x = h.base_pose().position.x();
     return out;
   };
