@@ -513,6 +513,16 @@ if(TARGET cmoe_reward_probe AND TARGET cmoe_benchmark AND CMOE_BASH AND CMOE_SYS
   set_tests_properties(tool_dagger_toy PROPERTIES SKIP_RETURN_CODE 77
                        PASS_REGULAR_EXPRESSION "epoch 1: training mse.*\nslope .*epoch 1: training mse.*\nslope .*dagger.sh: [^\n]*/md1.cmoe\n")
 endif()
+# --expert-gait reaches every dump's probe command (the clone's and rounds 1-5's six)
+if(CMOE_BASH)
+  set(_gait "--expert-gait swing_floor=0.02 --expert-gait speed=0.6 ")
+  string(REPEAT "(.*\n)?[^\n]*probe [^\n]*${_gait}[^\n]*o/dg[1-5][fs]?.bin\n" 6 _rounds)  # (no {6} in CMake's regex)
+  add_test(NAME tool_dagger_print_expert_gait
+           COMMAND ${CMOE_BASH} ${PROJECT_SOURCE_DIR}/tools/dagger.sh --print --rounds 5 --out o
+                   --expert-gait swing_floor=0.02 --expert-gait speed=0.6)
+  set_tests_properties(tool_dagger_print_expert_gait PROPERTIES
+                       PASS_REGULAR_EXPRESSION "probe [^\n]*${_gait}[^\n]*o/en1.bin\n${_rounds}")
+endif()
 
 # ---- the MuJoCo adapter: the contract checks, kinematics, heightfield, parity with the harness ----
 if(CMOE_HAS_MUJOCO)
