@@ -10,7 +10,9 @@
 # --rounds K: 0 (the clone) to 8; 7, the default, made the shipped policy (round 8 did no
 # better: docs/results.md).
 # --expert-gait sets a parameter of the expert's gait in every dump (cmoe_reward_probe's flag of
-# the same name; e.g. swing_floor=0.02); the shipped policy's chain sets none.
+# the same name). The chain starts from swing_floor=0, the expert of the shipped policy's labels
+# (the reactive gait's default is now 0.02); --expert-gait swing_floor=0.02 runs it with the
+# floor (docs/results.md, "DAgger with the swing floor in the expert").
 # --print lists the commands instead of running them; --toy runs the same chain at a size that
 # only checks it runs (6 episodes of 60 steps per dump, one epoch per fit, 4 robots for 2 s).
 #
@@ -32,7 +34,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 build=build/release out=runs/dagger rounds=7 from=models/cmoe_small_harness.cmoe print=0 toy=0
-gait=()
+gait=(--expert-gait swing_floor=0)
 while [ $# -gt 0 ]; do
   case "$1" in
     --build) build=$2; shift 2 ;;
@@ -42,7 +44,7 @@ while [ $# -gt 0 ]; do
     --expert-gait) gait+=(--expert-gait "$2"); shift 2 ;;
     --print) print=1; shift ;;
     --toy) toy=1; shift ;;
-    -h|--help) sed -n '3,30p' "$0"; exit 0 ;;
+    -h|--help) sed -n '3,32p' "$0"; exit 0 ;;
     *) echo "dagger.sh: unknown argument '$1' (--help)" >&2; exit 2 ;;
   esac
 done
@@ -72,7 +74,7 @@ for t in cmoe_reward_probe cmoe_benchmark; do
 done
 [ "$print" = 1 ] || mkdir -p "$out"
 export OMP_NUM_THREADS=2 OMP_WAIT_POLICY=passive
-probe=("$build/tools/cmoe_reward_probe" --disturbances off --expert-kind reactive --std 0.2 ${gait[@]+"${gait[@]}"})
+probe=("$build/tools/cmoe_reward_probe" --disturbances off --expert-kind reactive --std 0.2 "${gait[@]}")
 bench=(--robots 100 --terrains flat,slope --threads 1)
 [ "$toy" = 1 ] && bench=(--robots 4 --seconds 2 --terrains flat,slope --threads 1)
 

@@ -98,10 +98,11 @@ struct ScriptedGaitConfig {
   double lift_wait = 0.0;
   /// Reactive gait: before its landing phase the swing sole stays at least this far above the
   /// highest ground under it (m), so that over a crest it does not come down on the ground it
-  /// leaves on its way to a lower foothold (it did, a short step, on the slope's way down). 0,
-  /// the default: off, the descent aims at the foothold's level wherever the foot is (the
-  /// labels of the shipped DAgger policy were made so).
-  double swing_floor = 0.0;
+  /// leaves on its way to a lower foothold (it did, a short step, on the slope's way down). On
+  /// flat ground the descent ends at about that height anyway, so it acts where the ground under
+  /// the foot is higher than the foothold. 0: off, the descent aims at the foothold's level
+  /// wherever the foot is.
+  double swing_floor = 0.02;
 };
 
 inline Status validate(const ScriptedGaitConfig& c) {
