@@ -522,6 +522,11 @@ if(CMOE_BASH)
                    --expert-gait swing_floor=0.02 --expert-gait speed=0.6)
   set_tests_properties(tool_dagger_print_expert_gait PROPERTIES
                        PASS_REGULAR_EXPRESSION "probe [^\n]*${_gait}[^\n]*o/en1.bin\n${_rounds}")
+  # --contrastive reaches every fit (the clone's and rounds 1-2's)
+  add_test(NAME tool_dagger_print_contrastive
+           COMMAND ${CMOE_BASH} ${PROJECT_SOURCE_DIR}/tools/dagger.sh --print --rounds 2 --out o --contrastive 0.5)
+  set_tests_properties(tool_dagger_print_contrastive PROPERTIES
+                       PASS_REGULAR_EXPRESSION "fit_policy.py [^\n]* o/me.cmoe [^\n]*--contrastive 0.5\n(.*\n)?[^\n]*fit_policy.py [^\n]* o/md1.cmoe [^\n]*--contrastive 0.5\n(.*\n)?[^\n]*fit_policy.py [^\n]* o/md2.cmoe [^\n]*--contrastive 0.5\n")
 endif()
 
 # ---- the MuJoCo adapter: the contract checks, kinematics, heightfield, parity with the harness ----

@@ -5,7 +5,7 @@
 # run picks up where it stopped.
 #
 #   bash tools/dagger.sh [--build DIR] [--out DIR] [--rounds K] [--from MODEL]
-#                        [--expert-gait NAME=VALUE]... [--print] [--toy]
+#                        [--expert-gait NAME=VALUE]... [--contrastive W] [--print] [--toy]
 #
 # --rounds K: 0 (the clone) to 8; 7, the default, made the shipped policy (round 8 did no
 # better: docs/results.md).
@@ -13,6 +13,8 @@
 # the same name). The chain starts from swing_floor=0, the expert of the shipped policy's labels
 # (the reactive gait's default is now 0.02); --expert-gait swing_floor=0.02 runs it with the
 # floor (docs/results.md, "DAgger with the swing floor in the expert").
+# --contrastive W adds W times CMoE's contrastive loss to every fit (tools/fit_policy.py; the
+# CMoE update's weight is 1; CMoE models only): the shipped policy was fitted without it.
 # --print lists the commands instead of running them; --toy runs the same chain at a size that
 # only checks it runs (6 episodes of 60 steps per dump, one epoch per fit, 4 robots for 2 s).
 #
@@ -34,7 +36,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 build=build/release out=runs/dagger rounds=7 from=models/cmoe_small_harness.cmoe print=0 toy=0
-gait=(--expert-gait swing_floor=0)
+gait=(--expert-gait swing_floor=0) fit_flags=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --build) build=$2; shift 2 ;;
@@ -42,9 +44,10 @@ while [ $# -gt 0 ]; do
     --rounds) rounds=$2; shift 2 ;;
     --from) from=$2; shift 2 ;;
     --expert-gait) gait+=(--expert-gait "$2"); shift 2 ;;
+    --contrastive) fit_flags=(--contrastive "$2"); shift 2 ;;
     --print) print=1; shift ;;
     --toy) toy=1; shift ;;
-    -h|--help) sed -n '3,32p' "$0"; exit 0 ;;
+    -h|--help) sed -n '3,34p' "$0"; exit 0 ;;
     *) echo "dagger.sh: unknown argument '$1' (--help)" >&2; exit 2 ;;
   esac
 done
@@ -126,7 +129,7 @@ dump() {  # file log probe-args...
 
 dump "$out/en1.bin" "$out/en1.log" --episodes 512 --seed 1 --dump-noisy
 dumps=$out/en1.bin
-fit "$from" "$dumps" "$out/me.cmoe" 10
+fit "$from" "$dumps" "$out/me.cmoe" 10 "${fit_flags[@]}"
 model=$out/me.cmoe
 for ((k = 1; k <= rounds; ++k)); do
   IFS='|' read -r runs epochs lr <<< "${table[$((k - 1))]}"
@@ -139,7 +142,7 @@ for ((k = 1; k <= rounds; ++k)); do
       --terrain "$terrain" --difficulty "$difficulty" --policy "$model"
     dumps=$dumps,$out/$name.bin
   done
-  fit "$model" "$dumps" "$out/md$k.cmoe" "$epochs" --lr "$lr"
+  fit "$model" "$dumps" "$out/md$k.cmoe" "$epochs" --lr "$lr" "${fit_flags[@]}"
   model=$out/md$k.cmoe
 done
 [ "$print" = 1 ] || echo "dagger.sh: $model"

@@ -13,6 +13,14 @@ round. A tenth of the episodes (drawn by --seed) is held out.
 
   /usr/bin/python3 tools/fit_policy.py MODEL DUMP[,DUMP...] OUT [--epochs N] [--batch B] [--lr X] [--seed S]
                                         [--drop-before-fall N [--steps T]] [--ignore-last-action]
+                                        [--contrastive W]
+
+--contrastive W (CMoE models only) adds W times CMoE's contrastive loss to every minibatch's mse:
+the authors' SwAV-style loss between the gate's and the terrain's projections (cmoe_twin's
+contrastive_loss, which the C++ update matches: tests/contrastive), so that the gate, both
+projectors and the prototypes are trained by it as in the CMoE update, where its weight is 1.
+0, the default: the mse alone (the gate trained only through the actions). The fit then also
+prints each epoch's mean contrastive loss.
 
 --drop-before-fall N leaves out of the fit (and of the held-out error) the last N records of
 every episode that ended in a fall, before the probe's time limit of T steps (`--steps`,
@@ -53,9 +61,14 @@ def main():
     ap.add_argument("--drop-before-fall", type=int, default=0)
     ap.add_argument("--steps", type=int, default=500)
     ap.add_argument("--ignore-last-action", action="store_true")
+    ap.add_argument("--contrastive", type=float, default=0.0)
     a = ap.parse_args()
     if not (a.epochs >= 1 and a.batch >= 1 and np.isfinite(a.lr) and a.lr > 0 and a.drop_before_fall >= 0 and a.steps >= 1):
         sys.exit("--epochs, --batch, --steps: >= 1; --lr: > 0; --drop-before-fall: >= 0")
+    if not (np.isfinite(a.contrastive) and a.contrastive >= 0):
+        sys.exit("--contrastive: a finite weight >= 0")
+    if a.contrastive > 0 and a.batch < 2:
+        sys.exit("--contrastive: needs --batch >= 2 (Sinkhorn-Knopp balances the prototypes over the minibatch)")
     try:
         import torch
     except ImportError:
@@ -98,8 +111,12 @@ def main():
     X, Y, tr = torch.tensor(x), torch.tensor(y), torch.tensor(train)
     Xt, Yt, Xv, Yv = X[tr], Y[tr], X[~tr], Y[~tr]
 
+    if a.contrastive > 0 and model.variant != "cmoe":
+        sys.exit(f"--contrastive: {a.model} is a {model.variant} model; the contrastive loss is CMoE's")
     nets = [model.actor] if model.variant == "base" else [model.gating_network] + [ex.actor for ex in model.experts]
     params = [p for net in nets for p in net.parameters()]
+    if a.contrastive > 0:  # (the projectors and the prototypes: trained by the contrastive loss alone)
+        params += [p for net in (model.gate_projector, model.terrain_projector, model.prototypes) for p in net.parameters()]
     blind = []  # (first-layer weight, columns) kept at zero
     if a.ignore_last_action:
         last = [t for t in model.L["frame"] if t["name"] == "last_action"]
@@ -133,21 +150,30 @@ def main():
     t = t0
     for ep in range(a.epochs):
         perm = torch.randperm(len(Xt))
+        c_sum, c_n = 0.0, 0
         for i in range(0, len(Xt), a.batch):
             b = perm[i:i + a.batch]
             loss = ((model.act_mean(Xt[b])[0] - Yt[b]) ** 2).mean()
+            if a.contrastive > 0 and len(b) >= 2:
+                c_loss, _ = cmoe_twin.contrastive_loss(model, Xt[b])
+                loss = loss + a.contrastive * c_loss
+                c_sum += float(c_loss)
+                c_n += 1
             opt.zero_grad()
             loss.backward()
             opt.step()
             blind_out()
         sched.step()
         t, v = errors()
-        print(f"epoch {ep + 1}: training mse {t:.4f}, held out {v:.4f}", flush=True)
+        extra = f", contrastive {c_sum / max(1, c_n):.4f}" if a.contrastive > 0 else ""
+        print(f"epoch {ep + 1}: training mse {t:.4f}, held out {v:.4f}{extra}", flush=True)
     meta = dict(meta or {})
     meta["fitted_by"] = "tools/fit_policy.py"
     meta["fitted_on"] = [os.path.basename(p) for p in a.dumps.split(",")]
     if a.ignore_last_action:
         meta["fitted_ignoring_last_action"] = True
+    if a.contrastive > 0:
+        meta["fitted_contrastive_weight"] = a.contrastive
     cmoe_file.write_model(a.out, kind, config, model.state_dict(), meta)
     print(f"wrote {a.out}")
     return 0 if t < t0 else 1

@@ -367,6 +367,86 @@ class FitPolicyBlind(unittest.TestCase):
             self.assertTrue(np.any(w[:, others] != w0[:, others]), name)
 
 
+class FitPolicyContrastive(unittest.TestCase):
+    """fit_policy.py --contrastive W: one minibatch of every training record and one epoch is one
+    Adam step, whose first move is lr g / (|g| + eps) per entry; g, the gradient of mse + W times
+    the twin's contrastive loss on those records, computed here, predicts every fitted entry of
+    the gate (both terms reach it), the projectors and the prototypes (the contrastive term
+    alone). Without the flag the projectors and prototypes are not moved."""
+
+    def fit(self, extra):
+        import numpy as np
+        import cmoe_file
+        here = os.path.dirname(os.path.abspath(__file__))
+        model = os.path.join(here, "..", "..", "models", "cmoe_dagger_harness.cmoe")
+        rng = np.random.default_rng(5)
+        n, n_obs, n_act, episodes = 300, 527, 12, 30
+        obs = rng.normal(0, 1, (n, n_obs)).astype(np.float32)
+        labels = rng.normal(0, 1, (n, n_act)).astype(np.float32)
+        episode = np.repeat(np.arange(episodes), n // episodes).astype(np.float32)
+        rec = np.concatenate([obs, labels, episode[:, None]], axis=1)
+        with tempfile.TemporaryDirectory() as d:
+            dump, out = os.path.join(d, "l.bin"), os.path.join(d, "c.cmoe")
+            LabelDumps.write(dump, b"CMOELBL1", [n_obs, n_act], rec)
+            r = subprocess.run([sys.executable, os.path.join(here, "..", "fit_policy.py"), model, dump, out,
+                                "--epochs", "1", "--batch", "100000", "--lr", "1e-3"] + extra,
+                               capture_output=True, text=True)
+            self.assertIn("wrote", r.stdout, r.stderr)
+            fitted = cmoe_file.read_model(out)
+        train = ~(np.random.default_rng(0).random(episodes) < 0.1)[episode.astype(int)]  # (fit_policy's hold-out)
+        return model, obs[train], labels[train], fitted, r.stdout
+
+    def test_one_step_follows_the_combined_gradient(self):
+        import numpy as np
+        import torch
+        import cmoe_file
+        import cmoe_twin
+        weight = 0.5
+        path, x, y, (_, _, meta, fitted), log = self.fit(["--contrastive", str(weight)])
+        self.assertEqual(meta.get("fitted_contrastive_weight"), weight)
+        self.assertIn("contrastive", log.splitlines()[-2])
+        kind, config, _, start = cmoe_file.read_model(path)
+        m = cmoe_twin.ActorCritic(config)
+        m.load_state_dict({k: start[k] for k in m.state_dict()})
+        X, Y = torch.tensor(x), torch.tensor(y)
+        mse = ((m.act_mean(X)[0] - Y) ** 2).mean()
+        c_loss, _ = cmoe_twin.contrastive_loss(m, X)  # (normalises the prototypes first, as the fit)
+        m.zero_grad()
+        (mse + weight * c_loss).backward()
+        printed = float(log.splitlines()[-2].rsplit("contrastive ", 1)[1])  # (the epoch's one minibatch, before its step)
+        self.assertAlmostEqual(printed, float(c_loss), places=4)
+        checked = 0
+        for name, p in m.named_parameters():
+            top = name.split(".")[0]
+            if top not in ("gating_network", "gate_projector", "terrain_projector", "prototypes"):
+                continue
+            g = p.grad.detach().numpy()
+            big = np.abs(g) > 1e-5  # (where |g| is near Adam's eps the first move is not lr sign(g))
+            expected = p.detach().numpy() - 1e-3 * g / (np.abs(g) + 1e-8)
+            got = fitted[name].numpy()
+            np.testing.assert_allclose(got[big], expected[big], rtol=0, atol=2e-6, err_msg=name)
+            checked += int(big.sum())
+        self.assertGreater(checked, 1000)
+
+    def test_without_the_flag_the_projectors_stay(self):
+        import numpy as np
+        import cmoe_file
+        path, _, _, (_, _, meta, fitted), _ = self.fit([])
+        _, _, _, start = cmoe_file.read_model(path)
+        self.assertNotIn("fitted_contrastive_weight", meta)
+        for name in start:
+            if name.split(".")[0] in ("gate_projector", "terrain_projector", "prototypes"):
+                np.testing.assert_array_equal(fitted[name].numpy(), start[name].numpy(), err_msg=name)
+        self.assertFalse(np.array_equal(fitted["gating_network.0.weight"].numpy(), start["gating_network.0.weight"].numpy()))
+
+    def test_refused_for_a_mixture_without_it(self):
+        here = os.path.dirname(os.path.abspath(__file__))
+        r = subprocess.run([sys.executable, os.path.join(here, "..", "fit_policy.py"), "m.cmoe", "d.bin", "o.cmoe",
+                            "--contrastive", "-1"], capture_output=True, text=True)
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("--contrastive", r.stderr)
+
+
 class LabelDumps(unittest.TestCase):
     """fit_labels.load on hand-made dumps: the columns of each record where the header says."""
 
