@@ -89,6 +89,8 @@ def main():
     if missing or any(tensors[k].shape != sd[k].shape for k in sd):
         sys.exit(f"{a.model}: the tensors do not match the config's network (missing: {missing[:3]})")
     model.load_state_dict({k: tensors[k] for k in sd})
+    if a.contrastive > 0 and model.variant != "cmoe":
+        sys.exit(f"--contrastive: {a.model} is a {model.variant} model; the contrastive loss is CMoE's")
 
     xs, ys, es, first, dropped = [], [], [], 0, 0
     for path in a.dumps.split(","):
@@ -111,8 +113,6 @@ def main():
     X, Y, tr = torch.tensor(x), torch.tensor(y), torch.tensor(train)
     Xt, Yt, Xv, Yv = X[tr], Y[tr], X[~tr], Y[~tr]
 
-    if a.contrastive > 0 and model.variant != "cmoe":
-        sys.exit(f"--contrastive: {a.model} is a {model.variant} model; the contrastive loss is CMoE's")
     nets = [model.actor] if model.variant == "base" else [model.gating_network] + [ex.actor for ex in model.experts]
     params = [p for net in nets for p in net.parameters()]
     if a.contrastive > 0:  # (the projectors and the prototypes: trained by the contrastive loss alone)
@@ -153,9 +153,10 @@ def main():
         c_sum, c_n = 0.0, 0
         for i in range(0, len(Xt), a.batch):
             b = perm[i:i + a.batch]
-            loss = ((model.act_mean(Xt[b])[0] - Yt[b]) ** 2).mean()
+            xb = model.policy_input(Xt[b])
+            loss = ((model.act_from_input(xb)[0] - Yt[b]) ** 2).mean()
             if a.contrastive > 0 and len(b) >= 2:
-                c_loss, _ = cmoe_twin.contrastive_loss(model, Xt[b])
+                c_loss, _ = cmoe_twin.contrastive_loss(model, Xt[b], x=xb)
                 loss = loss + a.contrastive * c_loss
                 c_sum += float(c_loss)
                 c_n += 1

@@ -209,9 +209,12 @@ class ActorCritic(nn.Module):
 
     def act_mean(self, obs, eps=None):
         """Action mean and gate weights (ones for Base)."""
-        x = self.policy_input(obs, eps)
+        return self.act_from_input(self.policy_input(obs, eps))
+
+    def act_from_input(self, x):
+        """act_mean from the policy input (policy_input's), for a caller that needs it again."""
         if self.variant == "base":
-            return self.actor(x), torch.ones(obs.shape[0], 1)
+            return self.actor(x), torch.ones(x.shape[0], 1)
         w = self.gating_network(x)
         means = torch.stack([e.actor(x) for e in self.experts], dim=1)
         return (means * w.unsqueeze(2)).sum(dim=1), w
@@ -239,11 +242,13 @@ def sinkhorn(out, eps=0.05, iters=3):
     return (Q * B).T
 
 
-def contrastive_loss(model, obs, temperature=0.2, per_sample=False, eps=None):
+def contrastive_loss(model, obs, temperature=0.2, per_sample=False, eps=None, x=None):
     """compute_contrastive_loss of the authors' CMoEActorCritic, on a twin. Normalises the
     prototypes in place first (as they do), and returns the loss and the gate weights (with
-    retain_grad so that dL/dw can be read)."""
-    x = model.policy_input(obs, eps)
+    retain_grad so that dL/dw can be read). x: the policy input of obs where the caller has it
+    (policy_input(obs, eps)), so that the estimators are not run again."""
+    if x is None:
+        x = model.policy_input(obs, eps)
     gate = model.gating_network(x.detach())
     gate.retain_grad()
     h_in = torch.cat((obs[:, -model.n_heights:], x[:, -model.config["terrain_estimator"]["n_latent"]:]), dim=-1).detach()

@@ -439,7 +439,7 @@ class FitPolicyContrastive(unittest.TestCase):
                 np.testing.assert_array_equal(fitted[name].numpy(), start[name].numpy(), err_msg=name)
         self.assertFalse(np.array_equal(fitted["gating_network.0.weight"].numpy(), start["gating_network.0.weight"].numpy()))
 
-    def test_refused_for_a_mixture_without_it(self):
+    def test_a_negative_weight_is_refused(self):
         here = os.path.dirname(os.path.abspath(__file__))
         r = subprocess.run([sys.executable, os.path.join(here, "..", "fit_policy.py"), "m.cmoe", "d.bin", "o.cmoe",
                             "--contrastive", "-1"], capture_output=True, text=True)
