@@ -513,6 +513,18 @@ if(TARGET cmoe_reward_probe AND TARGET cmoe_benchmark AND CMOE_BASH AND CMOE_SYS
   set_tests_properties(tool_dagger_toy PROPERTIES SKIP_RETURN_CODE 77
                        PASS_REGULAR_EXPRESSION "epoch 1: training mse.*\nslope .*epoch 1: training mse.*\nslope .*dagger.sh: [^\n]*/md1.cmoe\n")
 endif()
+# a model of another variant made by tools/derive_variant.py runs in the C++ benchmark
+if(TARGET cmoe_benchmark AND CMOE_BASH AND CMOE_SYSTEM_PYTHON AND CMOE_EXTERNAL_TESTS)
+  foreach(_variant vanilla_moe base)
+    add_test(NAME tool_derive_variant_${_variant}
+             COMMAND ${CMOE_BASH} -c "\"$0\" \"$1\" \"$2\" \"$3\" --variant $4 || exit $?; \"$5\" \"$3\" --robots 2 --seconds 0.5 --terrains flat --threads 1"
+                     ${CMOE_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/derive_variant.py
+                     ${PROJECT_SOURCE_DIR}/models/cmoe_small_harness.cmoe ${CMOE_TEST_TMP_DIR}/derived_${_variant}.cmoe
+                     ${_variant} $<TARGET_FILE:cmoe_benchmark>)
+    set_tests_properties(tool_derive_variant_${_variant} PROPERTIES SKIP_RETURN_CODE 77
+                         PASS_REGULAR_EXPRESSION "\\(${_variant}\\).*\nflat +0\\.")
+  endforeach()
+endif()
 # --expert-gait reaches every dump's probe command (the clone's and rounds 1-5's six)
 if(CMOE_BASH)
   set(_gait "--expert-gait swing_floor=0.02 --expert-gait speed=0.6 ")

@@ -447,6 +447,79 @@ class FitPolicyContrastive(unittest.TestCase):
         self.assertIn("--contrastive", r.stderr)
 
 
+class DeriveVariant(unittest.TestCase):
+    """derive_variant.py: a Vanilla MoE model from a CMoE model computes the CMoE model's actions
+    with the terrain latent's first-layer weights set to zero; Base keeps the estimators and
+    draws its actor by the seed; what cannot be derived is refused by name."""
+
+    def source(self):
+        import cmoe_file
+        return cmoe_file.read_model(os.path.join(ROOT, "models", "cmoe_small_harness.cmoe"))
+
+    def twin(self, config, sd):
+        m = cmoe_twin.ActorCritic(config)
+        m.load_state_dict(sd)
+        return m
+
+    def test_vanilla_acts_as_cmoe_blind_to_the_terrain_latent(self):
+        import derive_variant
+        kind, config, _, tensors = self.source()
+        c, sd, report = derive_variant.derive(kind, config, tensors, "vanilla_moe", 0)
+        self.assertEqual(report["fresh"], [])
+        self.assertEqual(len(report["columns"]), 1 + config["n_experts"])
+        self.assertNotIn("terrain_estimator", c)
+        vanilla = self.twin(c, sd)
+        cmoe = self.twin(config, {k: tensors[k] for k in cmoe_twin.ActorCritic(config).state_dict()})
+        latent = {t["name"]: t for t in config["layout"]["policy_input"]}["terrain_latent"]
+        with torch.no_grad():
+            for net in [cmoe.gating_network] + [e.actor for e in cmoe.experts]:
+                net[0].weight[:, latent["offset"]:latent["offset"] + latent["size"]] = 0
+            obs = torch.randn(64, 527, generator=torch.Generator().manual_seed(1))
+            a_v, w_v = vanilla.act_mean(obs)
+            a_c, w_c = cmoe.act_mean(obs)
+            self.assertGreater(float((w_c - cmoe_twin.ActorCritic(config).act_mean(obs)[1]).abs().max()), 0)
+        torch.testing.assert_close(a_v, a_c, rtol=0, atol=1e-5)
+        torch.testing.assert_close(w_v, w_c, rtol=0, atol=1e-6)
+        self.assertFalse(torch.equal(a_v, self.twin(config, {k: tensors[k] for k in cmoe.state_dict()}).act_mean(obs)[0].detach()))
+
+    def test_base_keeps_the_estimators_and_draws_its_actor_by_the_seed(self):
+        import derive_variant
+        kind, config, _, tensors = self.source()
+        c, sd, report = derive_variant.derive(kind, config, tensors, "base", 3, [32, 16], [24])
+        _, sd2, _ = derive_variant.derive(kind, config, tensors, "base", 3, [32, 16], [24])
+        _, sd4, _ = derive_variant.derive(kind, config, tensors, "base", 4, [32, 16], [24])
+        self.assertEqual(c["actor_hidden"], [32, 16])
+        self.assertEqual(list(sd["actor.0.weight"].shape), [32, 157])
+        self.assertEqual(list(sd["critic.0.weight"].shape), [24, 128])
+        for name in sd:
+            if name.startswith(("state_estimator.", "terrain_estimator.")):
+                self.assertTrue(torch.equal(sd[name], tensors[name]), name)
+            self.assertTrue(torch.equal(sd[name], sd2[name]), name)
+        self.assertIn("actor.0.weight", report["fresh"])
+        self.assertFalse(torch.equal(sd["actor.0.weight"], sd4["actor.0.weight"]))
+
+    def test_the_file_is_written_and_refusals_are_named(self):
+        import cmoe_file
+        tool = os.path.join(ROOT, "tools", "derive_variant.py")
+        model = os.path.join(ROOT, "models", "cmoe_small_harness.cmoe")
+        with tempfile.TemporaryDirectory() as d:
+            out, back = os.path.join(d, "v.cmoe"), os.path.join(d, "c.cmoe")
+            r = subprocess.run([sys.executable, tool, model, out, "--variant", "vanilla_moe"], capture_output=True, text=True)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            _, c, meta, _ = cmoe_file.read_model(out)
+            self.assertEqual((c["variant"], meta["derived_from"]), ("vanilla_moe", "cmoe_small_harness.cmoe"))
+            r = subprocess.run([sys.executable, tool, out, back, "--variant", "cmoe"], capture_output=True, text=True)
+            self.assertEqual(r.returncode, 1)
+            self.assertIn("no terrain estimator", r.stderr)
+            self.assertFalse(os.path.exists(back))
+            r = subprocess.run([sys.executable, tool, out, back, "--variant", "vanilla_moe"], capture_output=True, text=True)
+            self.assertIn("already a vanilla_moe model", r.stderr)
+            r = subprocess.run([sys.executable, tool, model, back, "--variant", "base", "--actor-hidden", "0,5"],
+                               capture_output=True, text=True)
+            self.assertNotEqual(r.returncode, 0)
+            self.assertIn("--actor-hidden", r.stderr)
+
+
 class LabelDumps(unittest.TestCase):
     """fit_labels.load on hand-made dumps: the columns of each record where the header says."""
 
