@@ -254,6 +254,65 @@ class PlotAnalysis(unittest.TestCase):
             self.assertIn("terrain_level", err)
 
 
+class PlotDagger(unittest.TestCase):
+    """tools/plot_dagger.py on synthetic chain directories: the table's rows are the benchmark's
+    and the analysis's numbers, the rounds stop at the first missing benchmark, and bad inputs
+    are named."""
+
+    ROWS = ("# m in the kinematic harness: 100 robots per terrain\n"
+            "terrain            SR            95%% CI   distance     speed steps    slid ends (illegal/tilt/gap/time)\n"
+            "flat            %.3f   [0.085, 0.221]     %.2f m   0.42 m/s  23.2 -0.02 m 34/48/0/18\n"
+            "slope           0.000   [0.000, 0.037]     1.01 m   0.44 m/s   6.6 -0.01 m 19/79/0/2\n")
+
+    def chain(self, d, rounds, gates_at=()):
+        os.makedirs(d, exist_ok=True)
+        for k in range(rounds):
+            stem = "me" if k == 0 else "md%d" % k
+            with open(os.path.join(d, stem + ".cmoe.bench"), "w") as f:
+                f.write(self.ROWS % (0.1 * k, 1.5 + k))
+            if k in gates_at:
+                os.makedirs(os.path.join(d, "an_" + stem))
+                with open(os.path.join(d, "an_" + stem, "analysis.json"), "w") as f:
+                    json.dump({"terrains": {"silhouette": 0.5, "nmi": 0.25 + k / 100, "mean_js": 0.09, "mean_entropy": 0.93}}, f)
+
+    def run_tool(self, args):
+        import plot_dagger
+        with contextlib.redirect_stdout(io.StringIO()) as out, contextlib.redirect_stderr(io.StringIO()) as err:
+            rc = plot_dagger.main(args)
+        return rc, out.getvalue(), err.getvalue()
+
+    def test_table_and_figure(self):
+        with tempfile.TemporaryDirectory() as d:
+            self.chain(os.path.join(d, "a"), 3, gates_at=(2,))
+            self.chain(os.path.join(d, "b"), 2)
+            with open(os.path.join(d, "b", "md5.cmoe.bench"), "w") as f:  # (after a gap: not read)
+                f.write("garbage\n")
+            fig = os.path.join(d, "f.png")
+            rc, out, err = self.run_tool(["A=" + os.path.join(d, "a"), "B=" + os.path.join(d, "b"), "--out", fig])
+            self.assertEqual(rc, 0, err)
+            rows = [l for l in out.splitlines() if l.startswith("| A |") or l.startswith("| B |")]
+            self.assertEqual(len(rows), 5)
+            self.assertEqual(rows[2], "| A | 2 | 0.20 [0.085, 0.221], 3.50 m | 0.00 [0.000, 0.037], 1.01 m | 0.500, 0.270, 0.090, 0.930 |")
+            self.assertTrue(rows[4].startswith("| B | 1 | 0.10 [0.085, 0.221], 2.50 m") and rows[4].endswith("|  |"))
+            if os.path.exists(fig):  # (without matplotlib the tool exits 77 before writing it)
+                with open(fig, "rb") as f:
+                    self.assertEqual(f.read(8), b"\x89PNG\r\n\x1a\n")
+
+    def test_bad_inputs_are_named(self):
+        with tempfile.TemporaryDirectory() as d:
+            rc, _, err = self.run_tool(["A=" + d])
+            self.assertEqual(rc, 1)
+            self.assertIn("me.cmoe.bench: missing", err)
+            self.chain(d, 2)
+            with open(os.path.join(d, "md1.cmoe.bench"), "a") as f:
+                f.write("stairs 0.5 [0.1]\n")
+            rc, _, err = self.run_tool(["A=" + d])
+            self.assertEqual(rc, 1)
+            self.assertIn("md1.cmoe.bench:5", err)
+            rc, _, err = self.run_tool([d])
+            self.assertIn("expected LABEL=DIR", err)
+
+
 class SummarizeRuns(unittest.TestCase):
     """tools/summarize_runs.py on synthetic runs: pooled rates, Wilson intervals against SciPy's,
     the seeds' spread, the specialisation means, and its refusals."""

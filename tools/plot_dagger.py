@@ -1,0 +1,160 @@
+#!/usr/bin/python3
+# SPDX-License-Identifier: BSD-3-Clause
+"""DAgger chains side by side, round by round (tools/dagger.sh's output directories):
+
+    /usr/bin/python3 tools/plot_dagger.py LABEL=DIR [LABEL=DIR ...] [--out FIG.png]
+
+For every chain, the models DIR/me.cmoe (round 0, the clone) and DIR/md1.cmoe, DIR/md2.cmoe, ...
+that have a benchmark (DIR/<model>.bench, cmoe_benchmark's table, which dagger.sh writes), and,
+where it exists, the gate analysis DIR/an_<model stem>/analysis.json (`cmoe_analyze
+DIR/mdK.cmoe --no-course --no-ablation --out DIR/an_mdK`). Prints a Markdown table, a row per
+chain and round: success rate with its 95 % interval and mean distance per terrain of the
+benchmark, and the gates' silhouette, NMI, mean Jensen-Shannon divergence (bits) and mean
+entropy / ln N over the analysis's terrains. With --out, a figure: mean distance on each
+terrain and the gates' NMI against the round, a line per chain.
+
+Exit status 0; 1 on a missing or malformed input (the message names it); 77 without matplotlib
+(for --out).
+"""
+import argparse
+import json
+import os
+import re
+import sys
+
+
+class InputError(Exception):
+    pass
+
+
+ROW = re.compile(r"^(\S+)\s+([0-9.]+)\s+\[([0-9.]+),\s*([0-9.]+)\]\s+(-?[0-9.]+) m\s")
+
+
+def read_bench(path):
+    """{terrain: (success rate, ci low, ci high, distance)} from cmoe_benchmark's table."""
+    try:
+        with open(path) as f:
+            lines = f.read().splitlines()
+    except OSError as e:
+        raise InputError(f"{path}: {e.strerror}")
+    rows = {}
+    header = False
+    for n, line in enumerate(lines, 1):
+        if line.startswith("#") or not line.strip():
+            continue
+        if line.startswith("terrain"):
+            header = True
+            continue
+        m = ROW.match(line)
+        if not header or not m:
+            raise InputError(f"{path}:{n}: not a row of cmoe_benchmark's table: {line[:60]!r}")
+        rows[m.group(1)] = tuple(float(m.group(k)) for k in range(2, 6))
+    if not rows:
+        raise InputError(f"{path}: no terrain rows")
+    return rows
+
+
+def read_gates(path):
+    """(silhouette, NMI, mean JS, mean entropy) of cmoe_analyze's analysis.json, or None."""
+    if not os.path.exists(path):
+        return None
+    try:
+        with open(path) as f:
+            t = json.load(f)["terrains"]
+        return tuple(float(t[k]) for k in ("silhouette", "nmi", "mean_js", "mean_entropy"))
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise InputError(f"{path}: not cmoe_analyze's analysis ({e})")
+
+
+def read_chain(d):
+    """[(round, bench rows, gates or None)] for the chain's models that have a benchmark."""
+    out = []
+    for k in range(0, 100):
+        stem = "me" if k == 0 else f"md{k}"
+        bench = os.path.join(d, stem + ".cmoe.bench")
+        if not os.path.exists(bench):
+            if k == 0:
+                raise InputError(f"{bench}: missing (the chain's clone and its benchmark)")
+            break
+        out.append((k, read_bench(bench), read_gates(os.path.join(d, "an_" + stem, "analysis.json"))))
+    return out
+
+
+def table(chains):
+    terrains = []
+    for _, rounds in chains:
+        for _, rows, _ in rounds:
+            terrains += [t for t in rows if t not in terrains]
+    head = "| chain | round | " + " | ".join(f"{t}: SR [95 % CI], distance" for t in terrains) + \
+           " | gates: silhouette, NMI, JS, entropy |"
+    lines = [head, "|" + " --- |" * (3 + len(terrains))]
+    for label, rounds in chains:
+        for k, rows, gates in rounds:
+            cells = []
+            for t in terrains:
+                r = rows.get(t)
+                cells.append(f"{r[0]:.2f} [{r[1]:.3f}, {r[2]:.3f}], {r[3]:.2f} m" if r else "")
+            g = ", ".join(f"{v:.3f}" for v in gates) if gates else ""
+            lines.append(f"| {label} | {k} | " + " | ".join(cells) + f" | {g} |")
+    return "\n".join(lines)
+
+
+def plot(chains, out):
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as e:
+        print(f"plot_dagger.py: {e} (install python3-matplotlib)", file=sys.stderr)
+        return 77
+    terrains = []
+    for _, rounds in chains:
+        for _, rows, _ in rounds:
+            terrains += [t for t in rows if t not in terrains]
+    fig, axes = plt.subplots(1, len(terrains) + 1, figsize=(4.2 * (len(terrains) + 1), 3.6))
+    for label, rounds in chains:
+        for ax, t in zip(axes, terrains):
+            pts = [(k, rows[t][3]) for k, rows, _ in rounds if t in rows]
+            ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", label=label)
+        pts = [(k, g[1]) for k, _, g in rounds if g]
+        if pts:
+            axes[-1].plot([p[0] for p in pts], [p[1] for p in pts], marker="o", label=label)
+    for ax, t in zip(axes, terrains):
+        ax.set_title(f"{t}: mean distance (m)")
+        ax.set_xlabel("DAgger round (0: the clone)")
+    axes[-1].set_title("gates: NMI with the terrain")
+    axes[-1].set_xlabel("DAgger round (0: the clone)")
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return 0
+
+
+def main(argv):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("chains", nargs="+", metavar="LABEL=DIR")
+    ap.add_argument("--out")
+    a = ap.parse_args(argv)
+    try:
+        chains = []
+        for spec in a.chains:
+            label, eq, d = spec.partition("=")
+            if not eq or not label or not d:
+                raise InputError(f"'{spec}': expected LABEL=DIR")
+            chains.append((label, read_chain(d)))
+    except InputError as e:
+        print(f"plot_dagger.py: {e}", file=sys.stderr)
+        return 1
+    print(table(chains))
+    if a.out:
+        rc = plot(chains, a.out)
+        if rc:
+            return rc
+        print(f"wrote {a.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
