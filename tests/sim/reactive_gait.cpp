@@ -6,7 +6,8 @@
 // the imitation expert its labels walk the task and depend on the state alone; in double
 // support it pulls back a pelvis pushed beyond the wait's end; and it steps off from a pelvis
 // leaning out over its feet; after a late lift it starts the pelvis from rest; and with
-// swing_floor it does not put the swing foot down short on a slope's crest.
+// swing_floor it does not put the swing foot down short on a slope's crest; with reactive_aware it
+// climbs stairs, its command still a function of the state.
 
 #include "cmoe/core/rng.hpp"
 #include "cmoe/sim/benchmark.hpp"
@@ -420,4 +421,73 @@ TEST_CASE("with swing_floor the reactive gait does not step short over a slope's
   CHECK_FALSE(validate(bad).ok());
   CHECK(set_gait_parameter(bad, "swing_floor", 0.01).ok());
   CHECK(bad.swing_floor == 0.01);
+}
+
+TEST_CASE("with reactive_aware the reactive gait climbs stairs, and its command is still a function of the state") {
+  // stairs-up runways at difficulty 0.5 (risers of about 0.14 m, treads of about 0.3 m), the
+  // training task's speed; the flat-ground reactive gait falls at the first riser
+  ScriptedGaitConfig aware;
+  aware.speed = 0.7;
+  aware.swing_speed = 3.0;
+  aware.reactive_aware = true;
+  REQUIRE(validate(aware).ok());
+  ScriptedGaitConfig flat = aware;
+  flat.reactive_aware = false;
+  auto climb = [](const ScriptedGaitConfig& c, std::uint64_t seed, double seconds) {
+    Rng trng(seed);
+    KinematicHarness h = standing_harness(std::make_shared<Heightfield>(make_runway(TerrainType::StairsUp, 0.5, trng).field));
+    const double z0 = h.base_pose().position.z();
+    ReactiveGait g(c);
+    g.reset(h);
+    const ReactiveWalk w = walk_reactive(h, g, seconds);
+    return std::make_pair(w, h.base_pose().position.z() - z0);
+  };
+  int climbed = 0;
+  double rise_flat = 0;
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    const auto [wa, rise] = climb(aware, seed, 10.0);
+    const auto [wf, rf] = climb(flat, seed, 10.0);
+    MESSAGE("stairs runway " << seed << ": with reactive_aware " << wa.distance << " m, rising " << rise << " m, "
+                             << wa.touchdowns << " touchdowns; without " << wf.distance << " m, rising " << rf << " m");
+    climbed += rise > 0.55 ? 1 : 0;  // (four risers)
+    rise_flat = std::max(rise_flat, rf);
+  }
+  CHECK(climbed >= 4);
+  CHECK(rise_flat < 0.25);
+
+  // the pieces it reads are the ground and the feet: two gaits with different pasts give the
+  // same command at the same state on the stairs, bit for bit
+  Rng trng(1);
+  KinematicHarness h = standing_harness(std::make_shared<Heightfield>(make_runway(TerrainType::StairsUp, 0.5, trng).field));
+  ReactiveGait walked(aware), fresh(aware);
+  walked.reset(h);
+  fresh.reset(h);
+  const ReactiveGait fresh_at_start = fresh;
+  JointCommand a = JointCommand::zeros(12), b = JointCommand::zeros(12);
+  int compared = 0, equal = 0;
+  for (int i = 0; i < 1200; ++i) {
+    walked.command(h, a);
+    if (i % 40 == 39) {
+      ReactiveGait f = fresh_at_start;
+      f.command(h, b);
+      ++compared;
+      if (a.tau_ff == b.tau_ff && a.q == b.q && a.qd == b.qd) ++equal;
+    }
+    h.set_joint_command(a);
+    h.step();
+  }
+  CHECK(compared == 30);
+  CHECK(equal == compared);
+  CHECK(h.base_pose().position.z() > 0.9);  // (it climbed while compared: 6 s, the pelvis from about 0.75 m)
+
+  // by name: 0 or 1 only
+  ScriptedGaitConfig c;
+  CHECK(set_gait_parameter(c, "reactive_aware", 1).ok());
+  CHECK(c.reactive_aware);
+  CHECK(set_gait_parameter(c, "reactive_aware", 0).ok());
+  CHECK_FALSE(c.reactive_aware);
+  CHECK_FALSE(set_gait_parameter(c, "reactive_aware", 0.5).ok());
+  c.reactive_aware = true;
+  c.max_step = 0.6;  // (its foothold search's range is checked as the scripted aware gait's)
+  CHECK_FALSE(validate(c).ok());
 }

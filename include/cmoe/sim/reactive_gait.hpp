@@ -35,10 +35,28 @@
 /// depend only on the state: the feet relative to the pelvis (the joints), the contacts, the
 /// ground ahead (the height map), not on a clock or a history.
 ///
-/// Stated limits: the flat-ground gait only (nominal footholds: no search for level ground, no
-/// clearance over the ground between footholds but the ground under the swing foot with
-/// `swing_floor`, no landing in a slope's plane), so rough ground and slopes, not stairs, gaps
-/// or hurdles; no turning; the lateral footholds follow the stance foot (no walking line).
+/// With `reactive_aware` (off by default) it also reads the ground, for stairs, still from the
+/// state alone:
+///   - the foothold is the nearest to the nominal step whose sole rests on level ground
+///     (`min_step`-`max_step` from the stance foot, `level_tolerance`: the scripted gait's
+///     search), moved on by kEdgeClear where an edge lies just behind the sole;
+///   - the swing rises over the highest ground between the foot and its foothold, moves over
+///     only once half the clearance above the ground just ahead (kAhead), and stays above that
+///     ground until it is over the foothold; the whole swing is timed (the pelvis slows where
+///     the foot lags the foothold's step, not only the lift's);
+///   - stepping up (the front foot on a tread more than kRiser above the rear one): in double
+///     support the pelvis stays at the rear foot's level, kStepUpDrop below `base_height`, and
+///     the rear foot lifts where its leg would no longer carry the pelvis on (kStretch); in
+///     single support on the higher foot the pelvis goes on at kUpSpeed at least until
+///     u = kUpPhase whatever the swing (a swing leg below and behind drags the mass back), and
+///     the stance leg raises it.
+///
+/// Stated limits: without `reactive_aware`, the flat-ground gait only (nominal footholds: no
+/// search for level ground, no clearance over the ground between footholds but the ground
+/// under the swing foot with `swing_floor`, no landing in a slope's plane), so rough ground and
+/// slopes; with it, stairs up at about 0.3 m/s (docs/results.md); no stairs down, gaps or
+/// hurdles either way (no step down taken low, no jump, no high step over an obstacle); no
+/// turning; the lateral footholds follow the stance foot (no walking line).
 
 #include "cmoe/core/types.hpp"
 #include "cmoe/robot/robot_state.hpp"
@@ -60,8 +78,8 @@ namespace cmoe {
 
 /// The reactive gait (see the file comment). It reads the same configuration as the scripted
 /// gait and uses speed, step_length, step_width, base_height, leg_reach, clearance,
-/// window_back, window_front, inset, swing_speed, tracking_bandwidth and swing_floor; the rest
-/// are the scripted gait's. Call reset() after the simulator is reset (it takes the heading), then
+/// window_back, window_front, inset, swing_speed, tracking_bandwidth and swing_floor, and with
+/// reactive_aware also min_step, max_step and level_tolerance; the rest are the scripted gait's. Call reset() after the simulator is reset (it takes the heading), then
 /// command() before every physics step. The configuration is taken as given (validate() it).
 class ReactiveGait {
  public:
@@ -187,13 +205,19 @@ class ReactiveGait {
   // the highest ground under a level sole whose foot frame is at heading-frame (x, y)
   template <class Sim>
   double ground_level(const Sim& h, double x, double y) const {
-    double top = -1e300;
-    for (double sx : {kSoleBack, kSoleFront})
-      for (double sy : {-0.025, 0.025}) {
-        const Eigen::Vector3d w = from_heading(Eigen::Vector3d(x + sx, y + sy, 0));
-        top = std::max(top, h.terrain_height(w.x(), w.y()));
+    return detail::sole_ground_level(h, cy_, sy_, x, y);
+  }
+  // true where the ground under a sole at (x, y) is level (within kLevelSole): a tread, not a slope
+  template <class Sim>
+  bool level_sole(const Sim& h, double x, double y) const {
+    double lo = 1e300, hi = -1e300;
+    for (double sx : {detail::kSoleBack, detail::kSoleFront})
+      for (double sw : {-detail::kSoleHalfWidth, detail::kSoleHalfWidth}) {
+        const double z = detail::heading_terrain_height(h, cy_, sy_, x + sx, y + sw);
+        lo = std::min(lo, z);
+        hi = std::max(hi, z);
       }
-    return top;
+    return hi - lo < kLevelSole;
   }
   // the pelvis's place sideways over foot k: `inset` inside it
   double inset_y(const State& s, int k) const { return s.f[static_cast<std::size_t>(k)].y() - (k == 0 ? 1.0 : -1.0) * c_.inset; }
@@ -238,7 +262,11 @@ class ReactiveGait {
       const double lambda = std::clamp((s.p.x() - (xe - D)) / D, 0.0, 1.0);
       const double ya = inset_y(s, rear), yb = inset_y(s, front);
       y_goal = ya + smoother(lambda) * (yb - ya);
-      const bool ready = s.p.x() >= xe - kReadyX && std::abs(s.p.y() - yb) <= kShiftTolerance;
+      // (terrain-aware: or where the rear leg, a tread below, would not reach the pelvis a little
+      // further on: it lifts from where the pelvis can still be carried)
+      const bool stretched = c_.reactive_aware &&
+                             reach_height(s.f[static_cast<std::size_t>(rear)], rear, s.p.x() + kStretch, s.p.y()) < s.p.z();
+      const bool ready = (s.p.x() >= xe - kReadyX || stretched) && std::abs(s.p.y() - yb) <= kShiftTolerance;
       if (ready) {
         r.single = true;
       } else {
@@ -270,9 +298,20 @@ class ReactiveGait {
       if (s.contact[sw]) vx = held_speed(s.p.x() - (s.f[st].x() + c_.window_back + kLiftHold * window));
       y_goal = inset_y(s, r.stance);
       vy = (y_goal - s.p.y()) / kLateralTime;
-      // the foothold: a step ahead of the stance foot, beside it
-      const double x = s.f[st].x() + c_.step_length;
+      // the foothold: a step ahead of the stance foot, beside it (terrain-aware: the nearest
+      // to that whose sole rests on level ground, within the step range from the stance foot)
       const double y = s.f[st].y() - (r.stance == 0 ? 1.0 : -1.0) * c_.step_width;
+      double x = s.f[st].x() + c_.step_length;
+      if (c_.reactive_aware) {
+        double pitch = 0;
+        x = detail::level_foothold_x(h, cy_, sy_, x, y, s.f[st].x() + c_.min_step, s.f[st].x() + c_.max_step,
+                                     c_.level_tolerance, pitch);
+        // (and clear of an edge behind the sole: a foot put down short would land on it)
+        const double lvl = ground_level(h, x, y);
+        if (detail::heading_terrain_height(h, cy_, sy_, x + detail::kSoleBack - kEdgeClear, y) < lvl - kRiser &&
+            level_sole(h, x + kEdgeClear, y))
+          x += kEdgeClear;
+      }
       r.foothold = Eigen::Vector3d(x, y, ground_level(h, x, y) + geometry_.sole_depth());
       // a swing behind its time holds the pelvis back. A foot that lifted on time (at u = 0, a
       // step behind the stance foot) and came over evenly to reach the foothold at kLandPhase is
@@ -283,8 +322,22 @@ class ReactiveGait {
       // as the foot comes over, where `speed` at once would put the zero-moment point behind
       // the stance heel; a foot that lifted on time lags less (at most 0.065 m in the walk on
       // flat ground without noise)
-      const double on_time = s.f[st].x() - c_.step_length + 2 * c_.step_length * std::clamp(r.phase, 0.0, kLiftHold) / kLandPhase;
-      vx = std::min(vx, c_.speed * std::clamp(1.0 - (on_time - s.f[sw].x() - kLagFree) / kLagSpan, 0.0, 1.0));
+      // (reactive_aware, a step to another level: the step is the foothold's, from as far behind
+      // the stance foot as it is ahead, and the whole swing is timed, more tightly: a swing that
+      // clears a riser first and moves over after would otherwise be put down short of the
+      // foothold, against the riser)
+      if (c_.reactive_aware && std::abs(r.foothold.z() - geometry_.sole_depth() - level_st) > kRiser) {
+        const double L = r.foothold.x() - s.f[st].x();
+        const double on_time = s.f[st].x() - L + 2 * L * std::clamp(r.phase, 0.0, kLandPhase) / kLandPhase;
+        vx = std::min(vx, c_.speed * std::clamp(1.0 - (on_time - s.f[sw].x() - kAwareLagFree) / kAwareLagSpan, 0.0, 1.0));
+        // (stepping up: the swing leg behind and below drags the mass back; the pelvis goes on
+        // to the middle of the window whatever the swing)
+        if (!s.contact[sw] && level_st > ground_level(h, s.f[sw].x(), s.f[sw].y()) + kRiser && level_sole(h, s.f[st].x(), s.f[st].y()) && r.phase < kUpPhase)
+          vx = std::max(vx, kUpSpeed);
+      } else {
+        const double on_time = s.f[st].x() - c_.step_length + 2 * c_.step_length * std::clamp(r.phase, 0.0, kLiftHold) / kLandPhase;
+        vx = std::min(vx, c_.speed * std::clamp(1.0 - (on_time - s.f[sw].x() - kLagFree) / kLagSpan, 0.0, 1.0));
+      }
       // the pelvis height: between the stance foot's level and the foothold's
       const double la = level_st, lb = r.foothold.z() - geometry_.sole_depth();
       const double xa = s.f[st].x() + kSoleCentre, xb = x + kSoleCentre;
@@ -298,6 +351,9 @@ class ReactiveGait {
       const double xa = s.f[st].x() + kSoleCentre, xb = s.f[sw].x() + kSoleCentre;
       const double f = std::abs(xb - xa) > 0.05 ? std::clamp((s.p.x() - xa) / (xb - xa), 0.0, 1.0) : 0.5;
       z_goal = level_st + f * (lb - level_st) + c_.base_height;
+      // (terrain-aware, stepping up: the pelvis stays at the rear foot's level until the rear
+      // foot lifts; the front leg raises it in single support)
+      if (c_.reactive_aware && level_st > lb + kRiser && level_sole(h, s.f[st].x(), s.f[st].y())) z_goal = lb + c_.base_height - kStepUpDrop;
       for (int k = 0; k < 2; ++k) z_goal = std::min(z_goal, reach_height(s.f[static_cast<std::size_t>(k)], k, s.p.x(), s.p.y()));
     }
     vy = std::clamp(vy, -kLateralSpeed, kLateralSpeed);
@@ -336,14 +392,28 @@ class ReactiveGait {
     const double under = ground_level(h, f.x(), f.y());
     // over: towards the foothold so as to reach it at kLandPhase, once the foot is off the ground
     const double go = std::max(kMinGo, (kLandPhase - u) / rate);
-    const double up = std::clamp((f.z() - sole - under) / (0.5 * c_.clearance), 0.0, 1.0);
+    // (terrain-aware: the ground the sole is about to pass over, up to kAhead on towards the
+    // foothold, holds it back until it is half the clearance above that too, and it rises to
+    // clear the highest ground between it and the foothold, as well as the two levels)
+    double near = under, path = under;
+    if (c_.reactive_aware) {
+      const Eigen::Vector2d d = goal.head<2>() - f.head<2>();
+      const double dist = d.norm();
+      if (dist > 1e-6) {
+        Eigen::Vector3d to = f;
+        to.head<2>() += d * (std::min(kAhead, dist) / dist);
+        near = std::max(near, detail::sole_path_top(h, cy_, sy_, f, to));
+        path = std::max(path, detail::sole_path_top(h, cy_, sy_, f, goal));
+      }
+    }
+    const double up = std::clamp((f.z() - sole - near) / (0.5 * c_.clearance), 0.0, 1.0);
     Eigen::Vector2d vxy = (goal.head<2>() - f.head<2>()) / go * up;
     const double n = vxy.norm(), top = 1.5 * c_.swing_speed;
     if (n > top) vxy *= top / n;
     Eigen::Vector3d p = f;
     p.head<2>() += vxy * tau;
     // up: the height along the phase's profile (rise, hold, come down, then slowly on)
-    const double clear = std::max(under, goal.z() - sole) + sole + c_.clearance;
+    const double clear = std::max(path, goal.z() - sole) + sole + c_.clearance;
     const double ut = u + rate * tau;
     double z = 0;
     if (ut < kRise) {
@@ -361,11 +431,24 @@ class ReactiveGait {
     // (and before the landing phase, not below swing_floor over the ground under it: over a
     // crest the descent to a lower foothold would otherwise put the foot down short of it)
     if (c_.swing_floor > 0 && ut < kLandPhase) z = std::max(z, under + sole + c_.swing_floor);
+    // (terrain-aware: and over the ground just ahead, until the foot is over its foothold)
+    if (c_.reactive_aware && (goal.head<2>() - f.head<2>()).norm() > kOver) z = std::max(z, near + sole + c_.swing_floor);
     p.z() = z;
     return p;
   }
 
-  static constexpr double kSoleFront = 0.12, kSoleBack = -0.05, kSoleCentre = 0.035;
+  static constexpr double kSoleCentre = 0.035;  ///< the sole's middle ahead of the foot frame (m)
+  // (reactive_aware)
+  static constexpr double kAhead = 0.08;       ///< the swing's look ahead (m)
+  static constexpr double kOver = 0.02;        ///< the swing held above the ground ahead until this near its foothold (m)
+  static constexpr double kStretch = 0.03;     ///< in double support the rear foot lifts where its leg would not carry the pelvis this much further (m)
+  static constexpr double kAwareLagFree = 0.03, kAwareLagSpan = 0.1;  ///< the whole swing's timing (m, as kLagFree)
+  static constexpr double kRiser = 0.05;       ///< a step up or an edge: a drop of more than this (m)
+  static constexpr double kLevelSole = 0.03;   ///< a tread: the ground under a sole within this (m)
+  static constexpr double kEdgeClear = 0.04;   ///< a foothold moved this far on from an edge just behind its sole (m)
+  static constexpr double kStepUpDrop = 0.06;  ///< stepping up, the pelvis this far below base_height over the lower foot (m)
+  static constexpr double kUpSpeed = 0.4;      ///< and in single support on the higher foot, at least this fast (m/s)
+  static constexpr double kUpPhase = 0.5;      ///< up to this u
   static constexpr double kTie = 0.02;              ///< feet closer than this along the heading are side by side (m)
   static constexpr double kTieY = 0.01;             ///< and the pelvis this close to their middle is centred (m)
   static constexpr double kMinShift = 0.05;         ///< the double support's shift takes at least this much of x (m)

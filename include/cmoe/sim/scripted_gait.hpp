@@ -86,6 +86,11 @@ struct ScriptedGaitConfig {
   /// clearing the highest ground along its path, the foot landing in the plane of a slope.
   /// Off: the flat-ground gait (nominal footholds, clearance over the two footholds only).
   bool terrain_aware = false;
+  /// The reactive gait's own terrain-aware pieces (sim/reactive_gait.hpp: level footholds clear
+  /// of edges, a swing over the ground on its way, steps up taken low); the scripted gait does
+  /// not read it, and the reactive gait does not read terrain_aware. Off: the flat-ground
+  /// reactive gait, whose labels made the shipped DAgger policy. By name, 0 or 1.
+  bool reactive_aware = false;
   double min_step = 0.08;         ///< the aware search's step range, foothold to foothold (m):
   double max_step = 0.32;         ///< up to a 0.30 m stair tread (one foot on each tread)
   double level_tolerance = 0.03;  ///< ground under a foothold's sole spread at most this (m)
@@ -121,9 +126,9 @@ inline Status validate(const ScriptedGaitConfig& c) {
     if (!(v > 0 && v < 100)) return make_error(ErrorCode::OutOfRange, n, "in (0, 100)", std::to_string(v));
   if (!(c.window_back < c.window_front - 0.02))
     return make_error(ErrorCode::OutOfRange, "window_back/window_front", "back < front - 0.02", "not");
-  if (c.terrain_aware && !(c.min_step > 0 && c.min_step <= c.step_length && c.step_length <= c.max_step && c.max_step < 0.5))
+  if ((c.terrain_aware || c.reactive_aware) && !(c.min_step > 0 && c.min_step <= c.step_length && c.step_length <= c.max_step && c.max_step < 0.5))
     return make_error(ErrorCode::OutOfRange, "min_step/max_step", "0 < min_step <= step_length <= max_step < 0.5", "not");
-  if (c.terrain_aware && !(c.level_tolerance > 0 && c.level_tolerance < 0.2))
+  if ((c.terrain_aware || c.reactive_aware) && !(c.level_tolerance > 0 && c.level_tolerance < 0.2))
     return make_error(ErrorCode::OutOfRange, "level_tolerance", "in (0, 0.2)", std::to_string(c.level_tolerance));
   if (!(c.lift_wait >= 0 && c.lift_wait < 0.5))
     return make_error(ErrorCode::OutOfRange, "lift_wait", "in [0, 0.5)", std::to_string(c.lift_wait));
@@ -136,8 +141,9 @@ inline Status validate(const ScriptedGaitConfig& c) {
 
 /// The gait's scalar parameters by name, for sweeps and command lines (`cmoe_benchmark --gait
 /// name=value`, `cmoe_train --expert-gait name=value`): every double of ScriptedGaitConfig
-/// under its own name (terrain_aware is the controller's choice, not a parameter). An unknown
-/// name is an error naming the known ones; the value is checked with the rest by validate().
+/// under its own name, and reactive_aware as 0 or 1 (terrain_aware is the controller's choice,
+/// not a parameter). An unknown name, or reactive_aware other than 0 or 1, is an error naming
+/// what is allowed; the other values are checked with the rest by validate().
 inline Status set_gait_parameter(ScriptedGaitConfig& c, const std::string& name, double value) {
   const std::pair<const char*, double*> fields[] = {{"speed", &c.speed},
                                                     {"step_length", &c.step_length},
@@ -159,6 +165,11 @@ inline Status set_gait_parameter(ScriptedGaitConfig& c, const std::string& name,
                                                     {"level_tolerance", &c.level_tolerance},
                                                     {"lift_wait", &c.lift_wait},
                                                     {"swing_floor", &c.swing_floor}};
+  if (name == "reactive_aware") {
+    if (value != 0 && value != 1) return make_error(ErrorCode::OutOfRange, "reactive_aware", "0 or 1", std::to_string(value));
+    c.reactive_aware = value == 1;
+    return {};
+  }
   std::string known;
   for (const auto& [n, field] : fields) {
     if (name == n) {
@@ -167,7 +178,7 @@ inline Status set_gait_parameter(ScriptedGaitConfig& c, const std::string& name,
     }
     known += std::string(known.empty() ? "" : ", ") + n;
   }
-  return make_error(ErrorCode::InvalidArgument, "gait parameter", "one of " + known, name);
+  return make_error(ErrorCode::InvalidArgument, "gait parameter", "one of " + known + ", reactive_aware (0 or 1)", name);
 }
 
 /// The terrain-aware gait as the benchmark runs it (`cmoe_benchmark --controller aware`):
@@ -222,6 +233,110 @@ namespace detail {
 // The leg-level pieces the gaits share (this file's ScriptedGait, sim/reactive_gait.hpp's
 // ReactiveGait). Positions are in the heading frame (the world turned by -yaw about z, cy and
 // sy its cosine and sine).
+
+// The ground under a sole, for the terrain-aware footholds and swings. A sole is level, its
+// foot frame at heading-frame (x, y), reaching kSoleBack behind and kSoleFront ahead of it and
+// kSoleHalfWidth to each side; the heading frame is the world turned by -yaw (cy, sy).
+constexpr double kSoleBack = -0.05, kSoleFront = 0.12, kSoleHalfWidth = 0.025;
+
+template <class Sim>
+double heading_terrain_height(const Sim& h, double cy, double sy, double x, double y) {
+  return h.terrain_height(cy * x - sy * y, sy * x + cy * y);
+}
+
+// The highest ground under the sole: over its corners (n = 2) or an n x n grid over it.
+template <class Sim>
+double sole_ground_level(const Sim& h, double cy, double sy, double x, double y, int n = 2) {
+  double top = -1e300;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      const double sx = kSoleBack + (kSoleFront - kSoleBack) * i / (n - 1);
+      const double sw = -kSoleHalfWidth + 2 * kSoleHalfWidth * j / (n - 1);
+      top = std::max(top, heading_terrain_height(h, cy, sy, x + sx, y + sw));
+    }
+  return top;
+}
+
+// The highest ground a sole passes over from a to b (the n = 3 grid every 0.02 m or closer).
+template <class Sim>
+double sole_path_top(const Sim& h, double cy, double sy, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  const int n = std::max(2, static_cast<int>(std::ceil((b - a).head<2>().norm() / 0.02)));
+  double top = -1e300;
+  for (int i = 0; i <= n; ++i) {
+    const double u = static_cast<double>(i) / n;
+    top = std::max(top, sole_ground_level(h, cy, sy, a.x() + u * (b.x() - a.x()), a.y() + u * (b.y() - a.y()), 3));
+  }
+  return top;
+}
+
+// How far the ground under a sole at (x, y) departs from the plane that fits it best along the
+// heading (m: twice the largest departure), over the sole and margins of kEdgeMargin behind and
+// kToeMargin ahead of it (an edge there is too close); `pitch` is that plane's pitch (toe up on
+// a rise: negative, as rot_y), 0 where it is steeper than atan(0.5).
+constexpr double kEdgeMargin = 0.02, kToeMargin = 0.06;
+template <class Sim>
+double sole_ground_spread(const Sim& h, double cy, double sy, double x, double y, double& pitch) {
+  constexpr int nx = 9, ny = 3;
+  const double x0 = kSoleBack - kEdgeMargin, x1 = kSoleFront + kToeMargin;
+  std::array<double, nx * ny> z{};
+  std::array<double, nx> xs{};
+  double mean_z = 0;
+  for (int i = 0; i < nx; ++i) {
+    xs[static_cast<std::size_t>(i)] = x0 + (x1 - x0) * i / (nx - 1);
+    for (int j = 0; j < ny; ++j) {
+      const double v = heading_terrain_height(h, cy, sy, x + xs[static_cast<std::size_t>(i)],
+                                              y - kSoleHalfWidth + 2 * kSoleHalfWidth * j / (ny - 1));
+      z[static_cast<std::size_t>(i * ny + j)] = v;
+      mean_z += v;
+    }
+  }
+  mean_z /= nx * ny;
+  double mean_x = 0, sxx = 0, sxz = 0;
+  for (double v : xs) mean_x += v / nx;
+  for (int i = 0; i < nx; ++i)
+    for (int j = 0; j < ny; ++j) {
+      const double dx = xs[static_cast<std::size_t>(i)] - mean_x;
+      sxx += dx * dx;
+      sxz += dx * (z[static_cast<std::size_t>(i * ny + j)] - mean_z);
+    }
+  const double g = sxx > 0 ? sxz / sxx : 0.0;
+  double spread = 0;
+  for (int i = 0; i < nx; ++i)
+    for (int j = 0; j < ny; ++j) {
+      const double fit = mean_z + g * (xs[static_cast<std::size_t>(i)] - mean_x);
+      spread = std::max(spread, std::abs(z[static_cast<std::size_t>(i * ny + j)] - fit));
+    }
+  pitch = std::abs(g) < 0.5 ? -std::atan(g) : 0.0;
+  return 2 * spread;
+}
+
+// The foothold along the heading nearest to the nominal x, within [lo, hi], whose sole rests on
+// level ground (spread within `tolerance`), searched every kSearchSpacing; failing that the most
+// level one. `pitch`: the ground's pitch there.
+constexpr double kSearchSpacing = 0.01;
+template <class Sim>
+double level_foothold_x(const Sim& h, double cy, double sy, double x, double y, double lo, double hi, double tolerance,
+                        double& pitch) {
+  double best = x, best_spread = 1e300;
+  const int n = static_cast<int>(std::ceil(std::max(x - lo, hi - x) / kSearchSpacing));
+  for (int i = 0; i <= 2 * n; ++i) {
+    const int j = (i + 1) / 2 * (i % 2 == 1 ? 1 : -1);  // 0, +1, -1, +2, ...
+    const double xc = x + j * kSearchSpacing;
+    if (xc < lo || xc > hi) continue;
+    double p = 0;
+    const double spread = sole_ground_spread(h, cy, sy, xc, y, p);
+    if (spread <= tolerance) {
+      best = xc;
+      break;
+    }
+    if (spread < best_spread) {
+      best_spread = spread;
+      best = xc;
+    }
+  }
+  (void)sole_ground_spread(h, cy, sy, best, y, pitch);
+  return best;
+}
 
 // The highest pelvis (heading frame, at x, y) from which leg k (0 left) reaches its foot frame
 // at f with its hip-to-ankle distance at most `reach`.
@@ -540,8 +655,8 @@ class ScriptedGait {
     return {{s, 1.0 - s}};
   }
 
-  double sole_front() const { return 0.12; }
-  double sole_back() const { return -0.05; }
+  double sole_front() const { return detail::kSoleFront; }
+  double sole_back() const { return detail::kSoleBack; }
   double sole_centre() const { return 0.5 * (sole_front() + sole_back()); }
   // the level the pelvis height follows: the levels the feet stand on, linear in between
   // (in single support the stance foot's and, as planned, the next foothold's)
@@ -655,13 +770,7 @@ class ScriptedGait {
   double path_top(const Sim& h, const Eigen::Vector3d& a, const Eigen::Vector3d& b) const {
     const int o = 1 - stance_;
     double top = std::max(hold_[static_cast<std::size_t>(o)].level, target_.level);
-    if (c_.terrain_aware) {
-      const int n = std::max(2, static_cast<int>(std::ceil((b - a).head<2>().norm() / 0.02)));
-      for (int i = 0; i <= n; ++i) {
-        const double u = static_cast<double>(i) / n;
-        top = std::max(top, ground_level(h, a.x() + u * (b.x() - a.x()), a.y() + u * (b.y() - a.y()), 3));
-      }
-    }
+    if (c_.terrain_aware) top = std::max(top, detail::sole_path_top(h, cy_, sy_, a, b));
     return top;
   }
 
@@ -679,81 +788,17 @@ class ScriptedGait {
     if (c_.terrain_aware) {
       // the nearest foothold to the nominal one (within the step range) whose sole rests on
       // level ground, or failing that the most level one
-      double best = x, best_spread = 1e300;
-      const double lo = st.p.x() + c_.min_step, hi = st.p.x() + c_.max_step;
-      const int n = static_cast<int>(std::ceil(std::max(x - lo, hi - x) / kSearchSpacing));
-      for (int i = 0; i <= 2 * n; ++i) {
-        const int j = (i + 1) / 2 * (i % 2 == 1 ? 1 : -1);  // 0, +1, -1, +2, ...
-        const double xc = x + j * kSearchSpacing;
-        if (xc < lo || xc > hi) continue;
-        double pitch = 0;
-        const double spread = ground_spread(h, xc, y, pitch);
-        if (spread <= c_.level_tolerance) {
-          best = xc;
-          break;
-        }
-        if (spread < best_spread) {
-          best_spread = spread;
-          best = xc;
-        }
-      }
-      x = best;
-      (void)ground_spread(h, x, y, target_.pitch);
+      x = detail::level_foothold_x(h, cy_, sy_, x, y, st.p.x() + c_.min_step, st.p.x() + c_.max_step, c_.level_tolerance,
+                                   target_.pitch);
     }
     target_.level = ground_level(h, x, y);
     target_.p = Eigen::Vector3d(x, y, target_.level + geometry_.sole_depth());
-  }
-  // how far the ground under a sole at heading-frame (x, y) departs from the plane that fits it
-  // best (m), and that plane's pitch along the heading
-  template <class Sim>
-  double ground_spread(const Sim& h, double x, double y, double& pitch) const {
-    // (over the sole and a margin ahead and behind: an edge there is too close)
-    constexpr int nx = 9, ny = 3;
-    const double x0 = sole_back() - kEdgeMargin, x1 = sole_front() + kToeMargin, hw = 0.025;
-    std::array<double, nx * ny> z{};
-    std::array<double, nx> xs{};
-    double mean_z = 0;
-    for (int i = 0; i < nx; ++i) {
-      xs[static_cast<std::size_t>(i)] = x0 + (x1 - x0) * i / (nx - 1);
-      for (int j = 0; j < ny; ++j) {
-        const Eigen::Vector3d w = from_heading(Eigen::Vector3d(x + xs[static_cast<std::size_t>(i)], y - hw + 2 * hw * j / (ny - 1), 0));
-        const double v = h.terrain_height(w.x(), w.y());
-        z[static_cast<std::size_t>(i * ny + j)] = v;
-        mean_z += v;
-      }
-    }
-    mean_z /= nx * ny;
-    double mean_x = 0, sxx = 0, sxz = 0;
-    for (double v : xs) mean_x += v / nx;
-    for (int i = 0; i < nx; ++i)
-      for (int j = 0; j < ny; ++j) {
-        const double dx = xs[static_cast<std::size_t>(i)] - mean_x;
-        sxx += dx * dx;
-        sxz += dx * (z[static_cast<std::size_t>(i * ny + j)] - mean_z);
-      }
-    const double g = sxx > 0 ? sxz / sxx : 0.0;
-    double spread = 0;
-    for (int i = 0; i < nx; ++i)
-      for (int j = 0; j < ny; ++j) {
-        const double fit = mean_z + g * (xs[static_cast<std::size_t>(i)] - mean_x);
-        spread = std::max(spread, std::abs(z[static_cast<std::size_t>(i * ny + j)] - fit));
-      }
-    pitch = std::abs(g) < 0.5 ? -std::atan(g) : 0.0;  // toe up on a rise (rot_y: negative)
-    return 2 * spread;
   }
   // the highest ground under a level sole whose foot frame is at heading-frame (x, y)
   // (n > 2: on an n x n grid over the sole, not only its corners)
   template <class Sim>
   double ground_level(const Sim& h, double x, double y, int n = 2) const {
-    double top = -1e300;
-    for (int i = 0; i < n; ++i)
-      for (int j = 0; j < n; ++j) {
-        const double sx = sole_back() + (sole_front() - sole_back()) * i / (n - 1);
-        const double sy = -0.025 + 0.05 * j / (n - 1);
-        const Eigen::Vector3d w = from_heading(Eigen::Vector3d(x + sx, y + sy, 0));
-        top = std::max(top, h.terrain_height(w.x(), w.y()));
-      }
-    return top;
+    return detail::sole_ground_level(h, cy_, sy_, x, y, n);
   }
 
   // where the swing foot frame should be now (heading frame)
@@ -804,9 +849,6 @@ class ScriptedGait {
   static constexpr double kRecover = 0.3;        ///< s to blend a replan()'s shift back into the plan
   static constexpr double kApproach = 0.02;      ///< the sole slows down this far above its foothold (m)
   static constexpr double kApproachSpeed = 0.2;  ///< and comes down at this (m/s)
-  static constexpr double kEdgeMargin = 0.02;     ///< aware: level ground this far behind a sole (m)
-  static constexpr double kToeMargin = 0.06;      ///< and this far ahead of it (a riser's edge)
-  static constexpr double kSearchSpacing = 0.01;  ///< m apart
 
   ScriptedGaitConfig c_;
   LegGeometry geometry_;
