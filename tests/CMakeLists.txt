@@ -177,6 +177,14 @@ if(TARGET cmoe_benchmark)
                    --threads 1)
   set_tests_properties(tool_cmoe_benchmark_dagger_model_walks PROPERTIES
                        PASS_REGULAR_EXPRESSION "cmoe_dagger_harness.cmoe in the kinematic harness.*\nflat +(1\\.|0\\.[1-9]|0\\.0[1-9]|0\\.00[1-9])")
+  # the reactive gait's terrain pieces by name (0 or 1; 2 is refused)
+  add_test(NAME tool_cmoe_benchmark_reactive_aware
+           COMMAND cmoe_benchmark --controller reactive --gait reactive_aware=1 --robots 2 --seconds 1 --terrains stairs_up)
+  set_tests_properties(tool_cmoe_benchmark_reactive_aware PROPERTIES PASS_REGULAR_EXPRESSION "gait reactive_aware=1.*
+stairs_up ")
+  add_test(NAME tool_cmoe_benchmark_reactive_aware_bad
+           COMMAND cmoe_benchmark --controller reactive --gait reactive_aware=2 --robots 2 --seconds 1 --terrains flat)
+  set_tests_properties(tool_cmoe_benchmark_reactive_aware_bad PROPERTIES WILL_FAIL TRUE)
   # a gait parameter by name reaches the scripted controller (and is named in the header)
   add_test(NAME tool_cmoe_benchmark_gait_override
            COMMAND cmoe_benchmark --controller aware --gait clearance=0.09 --robots 2 --seconds 1 --terrains flat)
@@ -366,6 +374,16 @@ if(TARGET cmoe_analyze)
   set_tests_properties(tool_cmoe_analyze_bad_variant PROPERTIES WILL_FAIL TRUE)
   add_test(NAME tool_cmoe_analyze_bad_model COMMAND cmoe_analyze ${CMOE_TEST_TMP_DIR}/no_such_model.json)
   set_tests_properties(tool_cmoe_analyze_bad_model PROPERTIES WILL_FAIL TRUE)
+  # the shipped DAgger policies' gates (models/README.md): fitted with CMoE's contrastive loss
+  # they tell flat ground from the slope (NMI 0.33 on this run), without it they do not (0.02)
+  foreach(_m cmoe_dagger_contrastive_harness cmoe_dagger_harness)
+    add_test(NAME tool_cmoe_analyze_gates_${_m}
+             COMMAND cmoe_analyze ${PROJECT_SOURCE_DIR}/models/${_m}.cmoe --robots 10 --seconds 5 --terrains flat,slope
+                     --no-course --no-ablation --threads 1 --out ${CMOE_TEST_TMP_DIR}/gates_${_m})
+  endforeach()
+  set_tests_properties(tool_cmoe_analyze_gates_cmoe_dagger_contrastive_harness PROPERTIES
+                       PASS_REGULAR_EXPRESSION "NMI 0\\.([2-9]|1[5-9])")
+  set_tests_properties(tool_cmoe_analyze_gates_cmoe_dagger_harness PROPERTIES PASS_REGULAR_EXPRESSION "NMI 0\\.0[0-9]")
   find_program(CMOE_PLOT_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
   if(CMOE_PLOT_PYTHON AND CMOE_EXTERNAL_TESTS)
     add_test(NAME tool_plot_analysis
