@@ -24,6 +24,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 
 using namespace cmoe;
 
@@ -71,6 +72,27 @@ ReactiveWalk walk_reactive(KinematicHarness& h, Gait& g, double seconds, OnStep 
   return w;
 }
 
+// Walks h for `steps` physics steps with `walked`, and every `every` steps asks a copy of
+// `fresh_at_start` (reset at the same start, never run since) for its command at the state:
+// returns (commands compared, bit-identical ones)
+template <class Gait>
+std::pair<int, int> same_commands(KinematicHarness& h, Gait& walked, const Gait& fresh_at_start, int steps, int every) {
+  JointCommand a = JointCommand::zeros(12), b = JointCommand::zeros(12);
+  int compared = 0, equal = 0;
+  for (int i = 0; i < steps; ++i) {
+    walked.command(h, a);
+    if (i % every == every - 1) {
+      Gait f = fresh_at_start;  // (its command may change what it holds: a copy each time)
+      f.command(h, b);
+      ++compared;
+      if (a.tau_ff == b.tau_ff && a.q == b.q && a.qd == b.qd) ++equal;
+    }
+    h.set_joint_command(a);
+    h.step();
+  }
+  return {compared, equal};
+}
+
 }  // namespace
 
 TEST_CASE("the reactive gait walks flat ground and a flat runway for a whole episode") {
@@ -99,19 +121,8 @@ TEST_CASE("the reactive gait's command is a function of the state, the scripted 
     walked.reset(h);
     fresh.reset(h);
     const WalkingGait fresh_at_start = fresh;
-    JointCommand a = JointCommand::zeros(12), b = JointCommand::zeros(12);
-    int compared = 0, equal = 0;
-    for (int i = 0; i < 600; ++i) {
-      walked.command(h, a);
-      if (i % 50 == 49) {
-        WalkingGait f = fresh_at_start;  // (its command may change what it holds: a copy each time)
-        f.command(h, b);
-        ++compared;
-        if (a.tau_ff == b.tau_ff && a.q == b.q && a.qd == b.qd) ++equal;
-      }
-      h.set_joint_command(a);
-      h.step();
-    }
+    const std::pair<int, int> n = same_commands(h, walked, fresh_at_start, 600, 50);
+    const int compared = n.first, equal = n.second;  // (not a structured binding: INFO captures them)
     INFO(std::string(to_string(kind)) << ": " << equal << " of " << compared << " commands equal");
     if (kind == GaitKind::Reactive) {
       CHECK(equal == compared);
@@ -463,19 +474,8 @@ TEST_CASE("with reactive_aware the reactive gait climbs stairs, and its command 
   walked.reset(h);
   fresh.reset(h);
   const ReactiveGait fresh_at_start = fresh;
-  JointCommand a = JointCommand::zeros(12), b = JointCommand::zeros(12);
-  int compared = 0, equal = 0;
-  for (int i = 0; i < 1200; ++i) {
-    walked.command(h, a);
-    if (i % 40 == 39) {
-      ReactiveGait f = fresh_at_start;
-      f.command(h, b);
-      ++compared;
-      if (a.tau_ff == b.tau_ff && a.q == b.q && a.qd == b.qd) ++equal;
-    }
-    h.set_joint_command(a);
-    h.step();
-  }
+  const std::pair<int, int> n = same_commands(h, walked, fresh_at_start, 1200, 40);
+  const int compared = n.first, equal = n.second;
   CHECK(compared == 30);
   CHECK(equal == compared);
   CHECK(h.base_pose().position.z() > 0.9);  // (it climbed while compared: 6 s, the pelvis from about 0.75 m)
