@@ -113,13 +113,14 @@ def plot(chains, out):
         for _, rows, _ in rounds:
             terrains += [t for t in rows if t not in terrains]
     fig, axes = plt.subplots(1, len(terrains) + 1, figsize=(4.2 * (len(terrains) + 1), 3.6))
-    for label, rounds in chains:
+    for i, (label, rounds) in enumerate(chains):
+        colour = f"C{i % 10}"  # (one colour per chain in every panel, the gates' too)
         for ax, t in zip(axes, terrains):
             pts = [(k, rows[t][3]) for k, rows, _ in rounds if t in rows]
-            ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", label=label)
+            ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", color=colour, label=label)
         pts = [(k, g[1]) for k, _, g in rounds if g]
         if pts:
-            axes[-1].plot([p[0] for p in pts], [p[1] for p in pts], marker="o", label=label)
+            axes[-1].plot([p[0] for p in pts], [p[1] for p in pts], marker="o", color=colour, label=label)
     for ax, t in zip(axes, terrains):
         ax.set_title(f"{t}: mean distance (m)")
         ax.set_xlabel("DAgger round (0: the clone)")
