@@ -42,8 +42,9 @@
 ///     search), moved on by kEdgeClear where an edge lies just behind the sole;
 ///   - the swing rises over the highest ground between the foot and its foothold, moves over
 ///     only once half the clearance above the ground just ahead (kAhead), and stays above that
-///     ground until it is over the foothold; the whole swing is timed (the pelvis slows where
-///     the foot lags the foothold's step, not only the lift's);
+///     ground until it is over the foothold; on a step to another level (more than kRiser) the
+///     whole swing is timed (the pelvis slows where the foot lags the foothold's step, not only
+///     the lift's);
 ///   - stepping up (the front foot on a tread more than kRiser above the rear one): in double
 ///     support the pelvis stays at the rear foot's level, kStepUpDrop below `base_height`, and
 ///     the rear foot lifts where its leg would no longer carry the pelvis on (kStretch); in
@@ -79,8 +80,9 @@ namespace cmoe {
 /// The reactive gait (see the file comment). It reads the same configuration as the scripted
 /// gait and uses speed, step_length, step_width, base_height, leg_reach, clearance,
 /// window_back, window_front, inset, swing_speed, tracking_bandwidth and swing_floor, and with
-/// reactive_aware also min_step, max_step and level_tolerance; the rest are the scripted gait's. Call reset() after the simulator is reset (it takes the heading), then
-/// command() before every physics step. The configuration is taken as given (validate() it).
+/// reactive_aware also min_step, max_step and level_tolerance; the rest are the scripted gait's.
+/// Call reset() after the simulator is reset (it takes the heading), then command() before
+/// every physics step. The configuration is taken as given (validate() it).
 class ReactiveGait {
  public:
   explicit ReactiveGait(ScriptedGaitConfig c = {}) : c_(c) {}
@@ -262,7 +264,7 @@ class ReactiveGait {
       const double lambda = std::clamp((s.p.x() - (xe - D)) / D, 0.0, 1.0);
       const double ya = inset_y(s, rear), yb = inset_y(s, front);
       y_goal = ya + smoother(lambda) * (yb - ya);
-      // (terrain-aware: or where the rear leg, a tread below, would not reach the pelvis a little
+      // (reactive_aware: or where the rear leg, a tread below, would not reach the pelvis a little
       // further on: it lifts from where the pelvis can still be carried)
       const bool stretched = c_.reactive_aware &&
                              reach_height(s.f[static_cast<std::size_t>(rear)], rear, s.p.x() + kStretch, s.p.y()) < s.p.z();
@@ -298,7 +300,7 @@ class ReactiveGait {
       if (s.contact[sw]) vx = held_speed(s.p.x() - (s.f[st].x() + c_.window_back + kLiftHold * window));
       y_goal = inset_y(s, r.stance);
       vy = (y_goal - s.p.y()) / kLateralTime;
-      // the foothold: a step ahead of the stance foot, beside it (terrain-aware: the nearest
+      // the foothold: a step ahead of the stance foot, beside it (reactive_aware: the nearest
       // to that whose sole rests on level ground, within the step range from the stance foot)
       const double y = s.f[st].y() - (r.stance == 0 ? 1.0 : -1.0) * c_.step_width;
       double x = s.f[st].x() + c_.step_length;
@@ -351,7 +353,7 @@ class ReactiveGait {
       const double xa = s.f[st].x() + kSoleCentre, xb = s.f[sw].x() + kSoleCentre;
       const double f = std::abs(xb - xa) > 0.05 ? std::clamp((s.p.x() - xa) / (xb - xa), 0.0, 1.0) : 0.5;
       z_goal = level_st + f * (lb - level_st) + c_.base_height;
-      // (terrain-aware, stepping up: the pelvis stays at the rear foot's level until the rear
+      // (reactive_aware, stepping up: the pelvis stays at the rear foot's level until the rear
       // foot lifts; the front leg raises it in single support)
       if (c_.reactive_aware && level_st > lb + kRiser && level_sole(h, s.f[st].x(), s.f[st].y())) z_goal = lb + c_.base_height - kStepUpDrop;
       for (int k = 0; k < 2; ++k) z_goal = std::min(z_goal, reach_height(s.f[static_cast<std::size_t>(k)], k, s.p.x(), s.p.y()));
@@ -392,7 +394,7 @@ class ReactiveGait {
     const double under = ground_level(h, f.x(), f.y());
     // over: towards the foothold so as to reach it at kLandPhase, once the foot is off the ground
     const double go = std::max(kMinGo, (kLandPhase - u) / rate);
-    // (terrain-aware: the ground the sole is about to pass over, up to kAhead on towards the
+    // (reactive_aware: the ground the sole is about to pass over, up to kAhead on towards the
     // foothold, holds it back until it is half the clearance above that too, and it rises to
     // clear the highest ground between it and the foothold, as well as the two levels)
     double near = under, path = under;
@@ -431,7 +433,7 @@ class ReactiveGait {
     // (and before the landing phase, not below swing_floor over the ground under it: over a
     // crest the descent to a lower foothold would otherwise put the foot down short of it)
     if (c_.swing_floor > 0 && ut < kLandPhase) z = std::max(z, under + sole + c_.swing_floor);
-    // (terrain-aware: and over the ground just ahead, until the foot is over its foothold)
+    // (reactive_aware: and over the ground just ahead, until the foot is over its foothold)
     if (c_.reactive_aware && (goal.head<2>() - f.head<2>()).norm() > kOver) z = std::max(z, near + sole + c_.swing_floor);
     p.z() = z;
     return p;
