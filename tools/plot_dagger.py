@@ -80,11 +80,17 @@ def read_chain(d):
     return out
 
 
-def table(chains):
+def terrain_names(chains):
+    """The terrains of every benchmark, in the order they first appear."""
     terrains = []
     for _, rounds in chains:
         for _, rows, _ in rounds:
             terrains += [t for t in rows if t not in terrains]
+    return terrains
+
+
+def table(chains):
+    terrains = terrain_names(chains)
     head = "| chain | round | " + " | ".join(f"{t}: SR [95 % CI], distance" for t in terrains) + \
            " | gates: silhouette, NMI, JS, entropy |"
     lines = [head, "|" + " --- |" * (3 + len(terrains))]
@@ -108,10 +114,7 @@ def plot(chains, out):
     except ImportError as e:
         print(f"plot_dagger.py: {e} (install python3-matplotlib)", file=sys.stderr)
         return 77
-    terrains = []
-    for _, rounds in chains:
-        for _, rows, _ in rounds:
-            terrains += [t for t in rows if t not in terrains]
+    terrains = terrain_names(chains)
     fig, axes = plt.subplots(1, len(terrains) + 1, figsize=(4.2 * (len(terrains) + 1), 3.6))
     for i, (label, rounds) in enumerate(chains):
         colour = f"C{i % 10}"  # (one colour per chain in every panel, the gates' too)

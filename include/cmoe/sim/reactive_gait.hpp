@@ -221,6 +221,11 @@ class ReactiveGait {
       }
     return hi - lo < kLevelSole;
   }
+  // a step up: the stance foot, at level `level`, on a tread more than kRiser above `lower`
+  template <class Sim>
+  bool steps_up(const Sim& h, const Eigen::Vector3d& stance, double level, double lower) const {
+    return level > lower + kRiser && level_sole(h, stance.x(), stance.y());
+  }
   // the pelvis's place sideways over foot k: `inset` inside it
   double inset_y(const State& s, int k) const { return s.f[static_cast<std::size_t>(k)].y() - (k == 0 ? 1.0 : -1.0) * c_.inset; }
   // the highest pelvis (at x, y) from which leg k reaches its foot frame at f
@@ -334,7 +339,7 @@ class ReactiveGait {
         vx = std::min(vx, c_.speed * std::clamp(1.0 - (on_time - s.f[sw].x() - kAwareLagFree) / kAwareLagSpan, 0.0, 1.0));
         // (stepping up: the swing leg behind and below drags the mass back; the pelvis goes on
         // to the middle of the window whatever the swing)
-        if (!s.contact[sw] && level_st > ground_level(h, s.f[sw].x(), s.f[sw].y()) + kRiser && level_sole(h, s.f[st].x(), s.f[st].y()) && r.phase < kUpPhase)
+        if (!s.contact[sw] && steps_up(h, s.f[st], level_st, ground_level(h, s.f[sw].x(), s.f[sw].y())) && r.phase < kUpPhase)
           vx = std::max(vx, kUpSpeed);
       } else {
         const double on_time = s.f[st].x() - c_.step_length + 2 * c_.step_length * std::clamp(r.phase, 0.0, kLiftHold) / kLandPhase;
@@ -355,7 +360,7 @@ class ReactiveGait {
       z_goal = level_st + f * (lb - level_st) + c_.base_height;
       // (reactive_aware, stepping up: the pelvis stays at the rear foot's level until the rear
       // foot lifts; the front leg raises it in single support)
-      if (c_.reactive_aware && level_st > lb + kRiser && level_sole(h, s.f[st].x(), s.f[st].y())) z_goal = lb + c_.base_height - kStepUpDrop;
+      if (c_.reactive_aware && steps_up(h, s.f[st], level_st, lb)) z_goal = lb + c_.base_height - kStepUpDrop;
       for (int k = 0; k < 2; ++k) z_goal = std::min(z_goal, reach_height(s.f[static_cast<std::size_t>(k)], k, s.p.x(), s.p.y()));
     }
     vy = std::clamp(vy, -kLateralSpeed, kLateralSpeed);
