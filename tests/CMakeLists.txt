@@ -530,6 +530,13 @@ if(TARGET cmoe_reward_probe AND TARGET cmoe_benchmark AND CMOE_BASH AND CMOE_SYS
                    ${PROJECT_SOURCE_DIR}/tools/dagger.sh ${CMOE_TEST_TMP_DIR}/dagger ${PROJECT_BINARY_DIR})
   set_tests_properties(tool_dagger_toy PROPERTIES SKIP_RETURN_CODE 77
                        PASS_REGULAR_EXPRESSION "epoch 1: training mse.*\nslope .*epoch 1: training mse.*\nslope .*dagger.sh: [^\n]*/md1.cmoe\n")
+  # and its rough recipe: the expert's climbs in the clone's data, the rounds' dumps up stairs
+  # and on mix2, every model benchmarked there too
+  add_test(NAME tool_dagger_toy_rough
+           COMMAND ${CMOE_BASH} -c "rm -rf \"$1\" && bash \"$0\" --toy --recipe rough --rounds 1 --build \"$2\" --out \"$1\" && ls \"$1\""
+                   ${PROJECT_SOURCE_DIR}/tools/dagger.sh ${CMOE_TEST_TMP_DIR}/dagger_rough ${PROJECT_BINARY_DIR})
+  set_tests_properties(tool_dagger_toy_rough PROPERTIES SKIP_RETURN_CODE 77
+                       PASS_REGULAR_EXPRESSION "epoch 1: training mse.*\nslope .*\nstairs_up .*\nmix2 .*epoch 1: training mse.*\nmix2 .*dagger.sh: [^\n]*/md1.cmoe\n.*dg1_stairs_up.bin.*en1_stairs_up.bin.*md1.cmoe.rough.bench")
 endif()
 # a model of another variant made by tools/derive_variant.py runs in the C++ benchmark
 if(TARGET cmoe_benchmark AND CMOE_BASH AND CMOE_SYSTEM_PYTHON AND CMOE_EXTERNAL_TESTS)

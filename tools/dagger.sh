@@ -4,8 +4,8 @@
 # policy (models/README.md), each step skipped where its output exists, so that an interrupted
 # run picks up where it stopped.
 #
-#   bash tools/dagger.sh [--build DIR] [--out DIR] [--rounds K] [--from MODEL]
-#                        [--expert-gait NAME=VALUE]... [--contrastive W] [--print] [--toy]
+#   bash tools/dagger.sh [--build DIR] [--out DIR] [--rounds K] [--from MODEL] [--recipe flat|rough]
+#                        [--seed S] [--expert-gait NAME=VALUE]... [--contrastive W] [--print] [--toy]
 #
 # --rounds K: 0 (the clone) to 8; 7, the default, made the shipped policy (round 8 did no
 # better: docs/results.md).
@@ -15,6 +15,14 @@
 # floor (docs/results.md, "DAgger with the swing floor in the expert").
 # --contrastive W adds W times CMoE's contrastive loss to every fit (tools/fit_policy.py; the
 # CMoE update's weight is 1; CMoE models only): the shipped policy was fitted without it.
+# --recipe rough trains on stairs and mixed terrain too: the expert climbs (reactive_aware=1),
+# the clone's data add its noisy episodes up stairs and on mix2, every round's dumps hold the
+# model's episodes up stairs and on mix2 beside flat ground and the slope (the same number of
+# episodes per round as the flat recipe, the table below), and each model is also benchmarked
+# up stairs and on mix2 at difficulty 0.3 (risers of 0.10 m), where the expert passes most
+# runways: OUT/<model>.rough.bench. Its dumps are named by terrain (dgK_stairs_up.bin).
+# --seed S (default 0, the shipped policy's) draws another chain: every dump's episodes from
+# seeds 1000 S on from the table's, every fit's held-out episodes and batches from seed S.
 # --print lists the commands instead of running them; --toy runs the same chain at a size that
 # only checks it runs (6 episodes of 60 steps per dump, one epoch per fit, 4 robots for 2 s).
 #
@@ -35,7 +43,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-build=build/release out=runs/dagger rounds=7 from=models/cmoe_small_harness.cmoe print=0 toy=0
+build=build/release out=runs/dagger rounds=7 from=models/cmoe_small_harness.cmoe print=0 toy=0 recipe=flat seed=0
 gait=(--expert-gait swing_floor=0) fit_flags=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -45,9 +53,11 @@ while [ $# -gt 0 ]; do
     --from) from=$2; shift 2 ;;
     --expert-gait) gait+=(--expert-gait "$2"); shift 2 ;;
     --contrastive) fit_flags=(--contrastive "$2"); shift 2 ;;
+    --recipe) recipe=$2; shift 2 ;;
+    --seed) seed=$2; shift 2 ;;
     --print) print=1; shift ;;
     --toy) toy=1; shift ;;
-    -h|--help) sed -n '3,34p' "$0"; exit 0 ;;
+    -h|--help) sed -n '3,42p' "$0"; exit 0 ;;
     *) echo "dagger.sh: unknown argument '$1' (--help)" >&2; exit 2 ;;
   esac
 done
@@ -64,6 +74,27 @@ table=(
   "11 192 1000 flat 0;12 128 1000 slope 0.5|3|5e-4"
   "13 192 1000 flat 0;14 128 1000 slope 0.5|3|5e-4"
 )
+# the rough recipe: the same rounds and fits, the episodes shared with stairs up and mix2
+rough_table=(
+  "2 160 500 flat 0;21 64 500 stairs_up 0.3;22 32 500 mix2 0.3|8|1e-3"
+  "3 160 500 flat 0;31 64 500 stairs_up 0.3;32 32 500 mix2 0.3|8|1e-3"
+  "4 160 500 flat 0;41 64 500 stairs_up 0.3;42 32 500 mix2 0.3|8|1e-3"
+  "5 160 500 flat 0;51 64 500 stairs_up 0.3;52 32 500 mix2 0.3|6|1e-3"
+  "7 128 1000 flat 0;8 64 1000 slope 0.5;71 80 1000 stairs_up 0.3;72 48 1000 mix2 0.3|5|1e-3"
+  "9 128 1000 flat 0;10 64 1000 slope 0.5;91 80 1000 stairs_up 0.3;92 48 1000 mix2 0.3|4|5e-4"
+  "11 128 1000 flat 0;12 64 1000 slope 0.5;111 80 1000 stairs_up 0.3;112 48 1000 mix2 0.3|3|5e-4"
+  "13 128 1000 flat 0;14 64 1000 slope 0.5;131 80 1000 stairs_up 0.3;132 48 1000 mix2 0.3|3|5e-4"
+)
+case "$recipe" in
+  flat) ;;
+  rough) table=("${rough_table[@]}"); gait+=(--expert-gait reactive_aware=1) ;;
+  *) echo "dagger.sh: --recipe: flat or rough, not '$recipe'" >&2; exit 2 ;;
+esac
+if ! [[ "$seed" =~ ^[0-9]+$ ]] || [ "$seed" -gt 1000000 ]; then
+  echo "dagger.sh: --seed: an integer in [0, 1000000], not '$seed'" >&2
+  exit 2
+fi
+[ "$seed" = 0 ] || fit_flags+=(--seed "$seed")
 if ! [[ "$rounds" =~ ^[0-9]+$ ]] || [ "$rounds" -gt "${#table[@]}" ]; then
   echo "dagger.sh: --rounds: 0 to ${#table[@]}" >&2
   exit 2
@@ -79,7 +110,11 @@ done
 export OMP_NUM_THREADS=2 OMP_WAIT_POLICY=passive
 probe=("$build/tools/cmoe_reward_probe" --disturbances off --expert-kind reactive --std 0.2 "${gait[@]}")
 bench=(--robots 100 --terrains flat,slope --threads 1)
-[ "$toy" = 1 ] && bench=(--robots 4 --seconds 2 --terrains flat,slope --threads 1)
+rough_bench=(--robots 100 --terrains stairs_up,mix2 --difficulty 0.3 --threads 1)
+if [ "$toy" = 1 ]; then
+  bench=(--robots 4 --seconds 2 --terrains flat,slope --threads 1)
+  rough_bench=(--robots 4 --seconds 2 --terrains stairs_up,mix2 --difficulty 0.3 --threads 1)
+fi
 
 fit() {  # from dumps to epochs [fit_policy flags]
   local from=$1 dumps=$2 to=$3 epochs=$4
@@ -88,6 +123,7 @@ fit() {  # from dumps to epochs [fit_policy flags]
   if [ "$print" = 1 ]; then
     echo "/usr/bin/python3 tools/fit_policy.py $from $dumps $to --epochs $epochs --batch 512 $*"
     echo "$build/tools/cmoe_benchmark $to ${bench[*]}"
+    [ "$recipe" = rough ] && echo "$build/tools/cmoe_benchmark $to ${rough_bench[*]}"
     return 0
   fi
   if [ -f "$to" ]; then echo "dagger.sh: $to fitted"; return 0; fi
@@ -106,8 +142,15 @@ fit() {  # from dumps to epochs [fit_policy flags]
   fi
   mv "$to.part" "$to"
   tail -n 2 "$to.fit.log" | head -n 1
-  "$build/tools/cmoe_benchmark" "$to" "${bench[@]}" > "$to.bench"
+  # (each table written whole, then named: a reader never sees half of one)
+  "$build/tools/cmoe_benchmark" "$to" "${bench[@]}" > "$to.bench.part"
+  mv "$to.bench.part" "$to.bench"
   tail -n 2 "$to.bench"
+  if [ "$recipe" = rough ]; then
+    "$build/tools/cmoe_benchmark" "$to" "${rough_bench[@]}" > "$to.rough.bench.part"
+    mv "$to.rough.bench.part" "$to.rough.bench"
+    tail -n 2 "$to.rough.bench"
+  fi
 }
 dump() {  # file log probe-args...
   local file=$1 log=$2
@@ -127,18 +170,25 @@ dump() {  # file log probe-args...
   mv "$file.part" "$file"
 }
 
-dump "$out/en1.bin" "$out/en1.log" --episodes 512 --seed 1 --dump-noisy
+dump "$out/en1.bin" "$out/en1.log" --episodes 512 --seed $((1000 * seed + 1)) --dump-noisy
 dumps=$out/en1.bin
+if [ "$recipe" = rough ]; then  # (the expert's own climbs)
+  dump "$out/en1_stairs_up.bin" "$out/en1_stairs_up.log" --episodes 192 --seed $((1000 * seed + 101)) --terrain stairs_up --difficulty 0.3 --dump-noisy
+  dump "$out/en1_mix2.bin" "$out/en1_mix2.log" --episodes 96 --seed $((1000 * seed + 102)) --terrain mix2 --difficulty 0.3 --dump-noisy
+  dumps=$dumps,$out/en1_stairs_up.bin,$out/en1_mix2.bin
+fi
 fit "$from" "$dumps" "$out/me.cmoe" 10 "${fit_flags[@]}"
 model=$out/me.cmoe
 for ((k = 1; k <= rounds; ++k)); do
   IFS='|' read -r runs epochs lr <<< "${table[$((k - 1))]}"
   IFS=';' read -r -a parts <<< "$runs"
   for p in "${parts[@]}"; do
-    read -r seed episodes steps terrain difficulty <<< "$p"
+    read -r dseed episodes steps terrain difficulty <<< "$p"
     name=dg$k
-    [ "${#parts[@]}" -gt 1 ] && name=$name${terrain:0:1}  # (dg5f, dg5s: flat, slope)
-    dump "$out/$name.bin" "$out/$name.log" --episodes "$episodes" --steps "$steps" --seed "$seed" \
+    if [ "$recipe" = rough ]; then name=${name}_$terrain
+    elif [ "${#parts[@]}" -gt 1 ]; then name=$name${terrain:0:1}  # (dg5f, dg5s: flat, slope)
+    fi
+    dump "$out/$name.bin" "$out/$name.log" --episodes "$episodes" --steps "$steps" --seed $((1000 * seed + dseed)) \
       --terrain "$terrain" --difficulty "$difficulty" --policy "$model"
     dumps=$dumps,$out/$name.bin
   done

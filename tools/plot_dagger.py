@@ -6,7 +6,9 @@
 
 For every chain, the models DIR/me.cmoe (round 0, the clone) and DIR/md1.cmoe, DIR/md2.cmoe, ...
 that have a benchmark (DIR/<model>.bench, cmoe_benchmark's table, which dagger.sh writes), and,
-where it exists, the gate analysis DIR/an_<model stem>/analysis.json (`cmoe_analyze
+where they exist, the benchmark up stairs and on mix2 of `dagger.sh --recipe rough`
+(DIR/<model>.rough.bench, its terrains named with their difficulty: stairs_up@0.30) and the gate
+analysis DIR/an_<model stem>/analysis.json (`cmoe_analyze
 DIR/mdK.cmoe --no-course --no-ablation --out DIR/an_mdK`). Prints a Markdown table, a row per
 chain and round: success rate with its 95 % interval and mean distance per terrain of the
 benchmark, and the gates' silhouette, NMI, mean Jensen-Shannon divergence (bits) and mean
@@ -30,8 +32,12 @@ class InputError(Exception):
 ROW = re.compile(r"^(\S+)\s+([0-9.]+)\s+\[([0-9.]+),\s*([0-9.]+)\]\s+(-?[0-9.]+) m\s")
 
 
-def read_bench(path):
-    """{terrain: (success rate, ci low, ci high, distance)} from cmoe_benchmark's table."""
+DIFFICULTY = re.compile(r"\bdifficulty ([0-9.]+)")
+
+
+def read_bench(path, tag=False):
+    """{terrain: (success rate, ci low, ci high, distance)} from cmoe_benchmark's table; with
+    tag, each terrain named with the difficulty of the table's heading (stairs_up@0.30)."""
     try:
         with open(path) as f:
             lines = f.read().splitlines()
@@ -39,8 +45,14 @@ def read_bench(path):
         raise InputError(f"{path}: {e.strerror}")
     rows = {}
     header = False
+    suffix = None if tag else ""
     for n, line in enumerate(lines, 1):
-        if line.startswith("#") or not line.strip():
+        if line.startswith("#"):
+            m = DIFFICULTY.search(line)
+            if tag and m and suffix is None:
+                suffix = "@" + m.group(1)
+            continue
+        if not line.strip():
             continue
         if line.startswith("terrain"):
             header = True
@@ -48,7 +60,9 @@ def read_bench(path):
         m = ROW.match(line)
         if not header or not m:
             raise InputError(f"{path}:{n}: not a row of cmoe_benchmark's table: {line[:60]!r}")
-        rows[m.group(1)] = tuple(float(m.group(k)) for k in range(2, 6))
+        if suffix is None:
+            raise InputError(f"{path}:{n}: a row before the heading that names the difficulty")
+        rows[m.group(1) + suffix] = tuple(float(m.group(k)) for k in range(2, 6))
     if not rows:
         raise InputError(f"{path}: no terrain rows")
     return rows
@@ -76,7 +90,11 @@ def read_chain(d):
             if k == 0:
                 raise InputError(f"{bench}: missing (the chain's clone and its benchmark)")
             break
-        out.append((k, read_bench(bench), read_gates(os.path.join(d, "an_" + stem, "analysis.json"))))
+        rows = read_bench(bench)
+        rough = os.path.join(d, stem + ".cmoe.rough.bench")
+        if os.path.exists(rough):
+            rows.update(read_bench(rough, tag=True))
+        out.append((k, rows, read_gates(os.path.join(d, "an_" + stem, "analysis.json"))))
     return out
 
 

@@ -298,6 +298,29 @@ class PlotDagger(unittest.TestCase):
                 with open(fig, "rb") as f:
                     self.assertEqual(f.read(8), b"\x89PNG\r\n\x1a\n")
 
+    ROUGH = ("# m in the kinematic harness: 100 robots per terrain, difficulty 0.30, 0.8 m/s for 20 s\n"
+             "terrain            SR            95%% CI   distance     speed steps    slid ends (illegal/tilt/gap/time)\n"
+             "stairs_up       %.3f   [0.010, 0.085]     %.2f m   0.42 m/s  23.2 -0.02 m 34/48/0/18\n")
+
+    def test_rough_benchmark_is_named_by_its_difficulty(self):
+        # dagger.sh --recipe rough: DIR/<model>.rough.bench beside the benchmark, its terrains
+        # named with the heading's difficulty, for the rounds that have it
+        with tempfile.TemporaryDirectory() as d:
+            self.chain(d, 2)
+            with open(os.path.join(d, "md1.cmoe.rough.bench"), "w") as f:
+                f.write(self.ROUGH % (0.03, 4.25))
+            rc, out, err = self.run_tool(["R=" + d])
+            self.assertEqual(rc, 0, err)
+            lines = out.splitlines()
+            self.assertIn("| stairs_up@0.30: SR [95 % CI], distance |", lines[0])
+            self.assertTrue(lines[2].endswith("| 0.00 [0.000, 0.037], 1.01 m |  |  |"), lines[2])
+            self.assertIn("| 0.00 [0.000, 0.037], 1.01 m | 0.03 [0.010, 0.085], 4.25 m |  |", lines[3])
+            with open(os.path.join(d, "md1.cmoe.rough.bench"), "w") as f:  # (no heading: no difficulty)
+                f.write((self.ROUGH % (0.03, 4.25)).split("\n", 1)[1])
+            rc, _, err = self.run_tool(["R=" + d])
+            self.assertEqual(rc, 1)
+            self.assertIn("md1.cmoe.rough.bench:2: a row before the heading that names the difficulty", err)
+
     def test_bad_inputs_are_named(self):
         with tempfile.TemporaryDirectory() as d:
             rc, _, err = self.run_tool(["A=" + d])
