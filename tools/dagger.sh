@@ -15,7 +15,8 @@
 # floor (docs/results.md, "DAgger with the swing floor in the expert").
 # --contrastive W adds W times CMoE's contrastive loss to every fit (tools/fit_policy.py; the
 # CMoE update's weight is 1; CMoE models only): the shipped policy was fitted without it.
-# --recipe rough trains on stairs and mixed terrain too: the expert climbs (reactive_aware=1),
+# --recipe rough trains on stairs and mixed terrain too: the expert climbs (reactive_aware=1,
+# and its swing floor left at the gait's default, 0.02),
 # the clone's data add its noisy episodes up stairs and on mix2, every round's dumps hold the
 # model's episodes up stairs and on mix2 beside flat ground and the slope (the same number of
 # episodes per round as the flat recipe, the table below), and each model is also benchmarked
@@ -44,7 +45,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 build=build/release out=runs/dagger rounds=7 from=models/cmoe_small_harness.cmoe print=0 toy=0 recipe=flat seed=0
-gait=(--expert-gait swing_floor=0) fit_flags=()
+gait=() fit_flags=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --build) build=$2; shift 2 ;;
@@ -57,7 +58,7 @@ while [ $# -gt 0 ]; do
     --seed) seed=$2; shift 2 ;;
     --print) print=1; shift ;;
     --toy) toy=1; shift ;;
-    -h|--help) sed -n '3,42p' "$0"; exit 0 ;;
+    -h|--help) sed -n '3,43p' "$0"; exit 0 ;;
     *) echo "dagger.sh: unknown argument '$1' (--help)" >&2; exit 2 ;;
   esac
 done
@@ -87,9 +88,15 @@ rough_table=(
 )
 case "$recipe" in
   flat) ;;
-  rough) table=("${rough_table[@]}"); gait+=(--expert-gait reactive_aware=1) ;;
+  rough) table=("${rough_table[@]}") ;;
   *) echo "dagger.sh: --recipe: flat or rough, not '$recipe'" >&2; exit 2 ;;
 esac
+# the expert: the flat recipe's without the swing floor, the rough recipe's with it (the gait's
+# default, 0.02: without it the gait passes none of the stairs) and reactive_aware; then the
+# --expert-gait settings
+if [ "$recipe" = rough ]; then gait=(--expert-gait reactive_aware=1 "${gait[@]}")
+else gait=(--expert-gait swing_floor=0 "${gait[@]}")
+fi
 if ! [[ "$seed" =~ ^[0-9]+$ ]] || [ "$seed" -gt 1000000 ]; then
   echo "dagger.sh: --seed: an integer in [0, 1000000], not '$seed'" >&2
   exit 2
