@@ -12,8 +12,11 @@ analysis DIR/an_<model stem>/analysis.json (`cmoe_analyze
 DIR/mdK.cmoe --no-course --no-ablation --out DIR/an_mdK`). Prints a Markdown table, a row per
 chain and round: success rate with its 95 % interval and mean distance per terrain of the
 benchmark, and the gates' silhouette, NMI, mean Jensen-Shannon divergence (bits) and mean
-entropy / ln N over the analysis's terrains. With --out, a figure: mean distance on each
-terrain and the gates' NMI against the round, a line per chain.
+entropy / ln N over the analysis's terrains. Then the training curve: a row per chain and round
+with the model's own episodes on the training task, as the next round's probe ran them
+(DIR/dg*.log, cmoe_reward_probe's report: the episodes' mean length of at most how many steps,
+and the reward per step), per terrain. With --out, a figure: mean distance on each terrain,
+the gates' NMI and the training task's reward per step against the round, a line per chain.
 
 Exit status 0; 1 on a missing or malformed input (the message names it); 77 without matplotlib
 (for --out).
@@ -80,9 +83,44 @@ def read_gates(path):
         raise InputError(f"{path}: not cmoe_analyze's analysis ({e})")
 
 
+PROBE_HEAD = re.compile(r"^# the training task on an? (\S+) runway \(difficulty [0-9.]+\), \S+ episodes of at most (\S+) steps")
+PROBE_POLICY = re.compile(r"^policy\s+([0-9.]+)\s+(-?[0-9.]+)\s")
+PROBE_MODEL = re.compile(r"^\(policy (\S+), ")
+
+
+def read_probes(d):
+    """{model stem: {terrain: (mean episode length, steps at most, reward per step)}} from the
+    chain's probe reports (DIR/dg*.log), each of the episodes its model drove. An empty report
+    is a probe still running: left out."""
+    out = {}
+    for name in sorted(os.listdir(d)):
+        if not (name.startswith("dg") and name.endswith(".log")):
+            continue
+        path = os.path.join(d, name)
+        try:
+            with open(path) as f:
+                lines = f.read().splitlines()
+        except OSError as e:
+            raise InputError(f"{path}: {e.strerror}")
+        if not lines:
+            continue
+        head = PROBE_HEAD.match(lines[0])
+        row = next((m for m in map(PROBE_POLICY.match, lines) if m), None)
+        model = next((m for m in map(PROBE_MODEL.match, lines) if m), None)
+        if not head or not row or not model:
+            raise InputError(f"{path}: not a report of cmoe_reward_probe --policy (its heading, "
+                             "the policy's row and the model's line)")
+        stem = os.path.basename(model.group(1))
+        stem = stem[:-5] if stem.endswith(".cmoe") else stem
+        out.setdefault(stem, {})[head.group(1)] = (float(row.group(1)), float(head.group(2)), float(row.group(2)))
+    return out
+
+
 def read_chain(d):
-    """[(round, bench rows, gates or None)] for the chain's models that have a benchmark."""
+    """[(round, bench rows, gates or None, probe rows)] for the chain's models that have a
+    benchmark."""
     out = []
+    probes = read_probes(d) if os.path.isdir(d) else {}
     for k in range(0, 100):
         stem = "me" if k == 0 else f"md{k}"
         bench = os.path.join(d, stem + ".cmoe.bench")
@@ -94,7 +132,7 @@ def read_chain(d):
         rough = os.path.join(d, stem + ".cmoe.rough.bench")
         if os.path.exists(rough):
             rows.update(read_bench(rough, tag=True))
-        out.append((k, rows, read_gates(os.path.join(d, "an_" + stem, "analysis.json"))))
+        out.append((k, rows, read_gates(os.path.join(d, "an_" + stem, "analysis.json")), probes.get(stem, {})))
     return out
 
 
@@ -102,8 +140,17 @@ def terrain_names(chains):
     """The terrains of every benchmark, in the order they first appear."""
     terrains = []
     for _, rounds in chains:
-        for _, rows, _ in rounds:
-            terrains += [t for t in rows if t not in terrains]
+        for rnd in rounds:
+            terrains += [t for t in rnd[1] if t not in terrains]
+    return terrains
+
+
+def probe_terrains(chains):
+    """The terrains of every probe report, in the order they first appear."""
+    terrains = []
+    for _, rounds in chains:
+        for rnd in rounds:
+            terrains += [t for t in rnd[3] if t not in terrains]
     return terrains
 
 
@@ -113,13 +160,23 @@ def table(chains):
            " | gates: silhouette, NMI, JS, entropy |"
     lines = [head, "|" + " --- |" * (3 + len(terrains))]
     for label, rounds in chains:
-        for k, rows, gates in rounds:
+        for k, rows, gates, _ in rounds:
             cells = []
             for t in terrains:
                 r = rows.get(t)
                 cells.append(f"{r[0]:.2f} [{r[1]:.3f}, {r[2]:.3f}], {r[3]:.2f} m" if r else "")
             g = ", ".join(f"{v:.3f}" for v in gates) if gates else ""
             lines.append(f"| {label} | {k} | " + " | ".join(cells) + f" | {g} |")
+    terrains = probe_terrains(chains)
+    if terrains:
+        lines += ["", "| chain | round | " + " | ".join(f"{t}: episode length, reward per step" for t in terrains) + " |",
+                  "|" + " --- |" * (2 + len(terrains))]
+        for label, rounds in chains:
+            for k, _, _, probe in rounds:
+                if not probe:
+                    continue
+                cells = [f"{probe[t][0]:.1f} of {probe[t][1]:.0f}, {probe[t][2]:.5f}" if t in probe else "" for t in terrains]
+                lines.append(f"| {label} | {k} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -133,20 +190,32 @@ def plot(chains, out):
         print(f"plot_dagger.py: {e} (install python3-matplotlib)", file=sys.stderr)
         return 77
     terrains = terrain_names(chains)
-    fig, axes = plt.subplots(1, len(terrains) + 1, figsize=(4.2 * (len(terrains) + 1), 3.6))
+    probed = probe_terrains(chains)
+    n = len(terrains) + 1 + (1 if probed else 0)
+    fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 3.6))
+    gate_ax = axes[len(terrains)]
     for i, (label, rounds) in enumerate(chains):
         colour = f"C{i % 10}"  # (one colour per chain in every panel, the gates' too)
         for ax, t in zip(axes, terrains):
-            pts = [(k, rows[t][3]) for k, rows, _ in rounds if t in rows]
+            pts = [(rnd[0], rnd[1][t][3]) for rnd in rounds if t in rnd[1]]
             ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", color=colour, label=label)
-        pts = [(k, g[1]) for k, _, g in rounds if g]
+        pts = [(rnd[0], rnd[2][1]) for rnd in rounds if rnd[2]]
         if pts:
-            axes[-1].plot([p[0] for p in pts], [p[1] for p in pts], marker="o", color=colour, label=label)
+            gate_ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", color=colour, label=label)
+        for j, t in enumerate(probed):  # (a line style per terrain)
+            pts = [(rnd[0], rnd[3][t][2]) for rnd in rounds if t in rnd[3]]
+            if pts:
+                axes[-1].plot([p[0] for p in pts], [p[1] for p in pts], marker="o", color=colour,
+                              linestyle=("-", "--", ":", "-.")[j % 4], label=f"{label}, {t}")
     for ax, t in zip(axes, terrains):
         ax.set_title(f"{t}: mean distance (m)")
         ax.set_xlabel("DAgger round (0: the clone)")
-    axes[-1].set_title("gates: NMI with the terrain")
-    axes[-1].set_xlabel("DAgger round (0: the clone)")
+    gate_ax.set_title("gates: NMI with the terrain")
+    gate_ax.set_xlabel("DAgger round (0: the clone)")
+    if probed:
+        axes[-1].set_title("training task: reward per step")
+        axes[-1].set_xlabel("DAgger round (0: the clone)")
+        axes[-1].legend(fontsize=6)
     axes[0].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out, dpi=110)

@@ -321,6 +321,36 @@ class PlotDagger(unittest.TestCase):
             self.assertEqual(rc, 1)
             self.assertIn("md1.cmoe.rough.bench:2: a row before the heading that names the difficulty", err)
 
+    PROBE = ("# the training task on a %s runway (difficulty 0.50), 128 episodes of at most %d steps, no disturbances\n"
+             "controller      length  reward/step   worst step     speed   falls: body contact/tilt/gap\n"
+             "expert           462.4      0.03537      -1.0728   0.547 m/s   0/21/0\n"
+             "policy           %.1f      %.5f      -4.1597   0.482 m/s   33/62/0\n"
+             "(the reactive expert, torque labels, took up its plan again 5 and 61 times)\n"
+             "(policy /elsewhere/%s, mixed with the labels by 0.00: mse(mean, label) 0.0951 per step)\n")
+
+    def test_training_curve_from_the_probe_reports(self):
+        # the model of round k drove the probe of round k + 1: its report names the model
+        with tempfile.TemporaryDirectory() as d:
+            self.chain(d, 3)
+            for name, terrain, steps, length, reward, model in (
+                    ("dg1.log", "flat", 500, 206.5, 0.0331, "me.cmoe"),
+                    ("dg2f.log", "flat", 1000, 740.3, 0.0416, "md1.cmoe"),
+                    ("dg2s.log", "slope", 1000, 115.7, 0.00859, "md1.cmoe")):
+                with open(os.path.join(d, name), "w") as f:
+                    f.write(self.PROBE % (terrain, steps, length, reward, model))
+            open(os.path.join(d, "dg3.log"), "w").close()  # (a probe still running: left out)
+            rc, out, err = self.run_tool(["P=" + d])
+            self.assertEqual(rc, 0, err)
+            lines = out.splitlines()
+            at = lines.index("| chain | round | flat: episode length, reward per step | slope: episode length, reward per step |")
+            self.assertEqual(lines[at + 2:], ["| P | 0 | 206.5 of 500, 0.03310 |  |",
+                                              "| P | 1 | 740.3 of 1000, 0.04160 | 115.7 of 1000, 0.00859 |"])
+            with open(os.path.join(d, "dg3.log"), "w") as f:  # (no policy row)
+                f.write((self.PROBE % ("flat", 500, 1.0, 0.0, "md2.cmoe")).replace("policy   ", "other   "))
+            rc, _, err = self.run_tool(["P=" + d])
+            self.assertEqual(rc, 1)
+            self.assertIn("dg3.log: not a report of cmoe_reward_probe --policy", err)
+
     def test_bad_inputs_are_named(self):
         with tempfile.TemporaryDirectory() as d:
             rc, _, err = self.run_tool(["A=" + d])
