@@ -136,22 +136,22 @@ def read_chain(d):
     return out
 
 
-def terrain_names(chains):
-    """The terrains of every benchmark, in the order they first appear."""
-    terrains = []
+def keys_in_order(chains, part):
+    """The keys of every round's `part` (1: the benchmark's terrains, 3: the probe reports'),
+    in the order they first appear."""
+    keys = []
     for _, rounds in chains:
         for rnd in rounds:
-            terrains += [t for t in rnd[1] if t not in terrains]
-    return terrains
+            keys += [t for t in rnd[part] if t not in keys]
+    return keys
+
+
+def terrain_names(chains):
+    return keys_in_order(chains, 1)
 
 
 def probe_terrains(chains):
-    """The terrains of every probe report, in the order they first appear."""
-    terrains = []
-    for _, rounds in chains:
-        for rnd in rounds:
-            terrains += [t for t in rnd[3] if t not in terrains]
-    return terrains
+    return keys_in_order(chains, 3)
 
 
 def table(chains):
