@@ -15,13 +15,13 @@
 # floor (docs/results.md, "DAgger with the swing floor in the expert").
 # --contrastive W adds W times CMoE's contrastive loss to every fit (tools/fit_policy.py; the
 # CMoE update's weight is 1; CMoE models only): the shipped policy was fitted without it.
-# --recipe rough trains on stairs and mixed terrain too: the expert climbs (reactive_aware=1,
-# and its swing floor left at the gait's default, 0.02),
-# the clone's data add its noisy episodes up stairs and on mix2, every round's dumps hold the
-# model's episodes up stairs and on mix2 beside flat ground and the slope (the same number of
-# episodes per round as the flat recipe, the table below), and each model is also benchmarked
-# up stairs and on mix2 at difficulty 0.3 (risers of 0.10 m), where the expert passes most
-# runways: OUT/<model>.rough.bench. Its dumps are named by terrain (dgK_stairs_up.bin).
+# --recipe rough trains on stairs and mixed terrain too. The expert climbs (reactive_aware=1,
+# its swing floor left at the gait's default, 0.02); the clone's data add its noisy episodes
+# up stairs and on mix2; every round's dumps hold the model's episodes up stairs and on mix2
+# beside flat ground and the slope (as many episodes per round as the flat recipe: the table
+# below); each model is also benchmarked up stairs and on mix2 at difficulty 0.3 (risers of
+# 0.10 m), where the expert passes most runways: OUT/<model>.rough.bench. Its dumps are named
+# by terrain (dgK_stairs_up.bin).
 # --seed S (default 0, the shipped policy's) draws another chain: every dump's episodes from
 # seeds 1000 S on from the table's, every fit's held-out episodes and batches from seed S.
 # --print lists the commands instead of running them; --toy runs the same chain at a size that
