@@ -149,15 +149,15 @@ fit() {  # from dumps to epochs [fit_policy flags]
   fi
   mv "$to.part" "$to"
   tail -n 2 "$to.fit.log" | head -n 1
-  # (each table written whole, then named: a reader never sees half of one)
-  "$build/tools/cmoe_benchmark" "$to" "${bench[@]}" > "$to.bench.part"
-  mv "$to.bench.part" "$to.bench"
-  tail -n 2 "$to.bench"
-  if [ "$recipe" = rough ]; then
-    "$build/tools/cmoe_benchmark" "$to" "${rough_bench[@]}" > "$to.rough.bench.part"
-    mv "$to.rough.bench.part" "$to.rough.bench"
-    tail -n 2 "$to.rough.bench"
-  fi
+  benchmark "$to" "$to.bench" "${bench[@]}"
+  [ "$recipe" = flat ] || benchmark "$to" "$to.rough.bench" "${rough_bench[@]}"
+}
+benchmark() {  # model table cmoe_benchmark-args... (the table written whole, then named: a
+  local model=$1 file=$2  # reader never sees half of one)
+  shift 2
+  "$build/tools/cmoe_benchmark" "$model" "$@" > "$file.part"
+  mv "$file.part" "$file"
+  tail -n 2 "$file"
 }
 dump() {  # file log probe-args...
   local file=$1 log=$2

@@ -22,6 +22,7 @@ Exit status 0; 1 on a missing or malformed input (the message names it); 77 with
 (for --out).
 """
 import argparse
+import collections
 import json
 import os
 import re
@@ -30,6 +31,10 @@ import sys
 
 class InputError(Exception):
     pass
+
+
+# a chain's model: its round, benchmark rows, gate metrics (or None) and probe rows
+Round = collections.namedtuple("Round", "k bench gates probe")
 
 
 ROW = re.compile(r"^(\S+)\s+([0-9.]+)\s+\[([0-9.]+),\s*([0-9.]+)\]\s+(-?[0-9.]+) m\s")
@@ -117,10 +122,8 @@ def read_probes(d):
 
 
 def read_chain(d):
-    """[(round, bench rows, gates or None, probe rows)] for the chain's models that have a
-    benchmark."""
+    """[Round] for the chain's models that have a benchmark."""
     out = []
-    probes = read_probes(d) if os.path.isdir(d) else {}
     for k in range(0, 100):
         stem = "me" if k == 0 else f"md{k}"
         bench = os.path.join(d, stem + ".cmoe.bench")
@@ -132,30 +135,22 @@ def read_chain(d):
         rough = os.path.join(d, stem + ".cmoe.rough.bench")
         if os.path.exists(rough):
             rows.update(read_bench(rough, tag=True))
-        out.append((k, rows, read_gates(os.path.join(d, "an_" + stem, "analysis.json")), probes.get(stem, {})))
-    return out
+        out.append(Round(k, rows, read_gates(os.path.join(d, "an_" + stem, "analysis.json")), {}))
+    probes = read_probes(d)
+    return [r._replace(probe=probes.get("me" if r.k == 0 else f"md{r.k}", {})) for r in out]
 
 
-def keys_in_order(chains, part):
-    """The keys of every round's `part` (1: the benchmark's terrains, 3: the probe reports'),
-    in the order they first appear."""
+def keys_in_order(chains, field):
+    """The terrains of every round's `field` (bench or probe), in the order they first appear."""
     keys = []
     for _, rounds in chains:
         for rnd in rounds:
-            keys += [t for t in rnd[part] if t not in keys]
+            keys += [t for t in getattr(rnd, field) if t not in keys]
     return keys
 
 
-def terrain_names(chains):
-    return keys_in_order(chains, 1)
-
-
-def probe_terrains(chains):
-    return keys_in_order(chains, 3)
-
-
 def table(chains):
-    terrains = terrain_names(chains)
+    terrains = keys_in_order(chains, "bench")
     head = "| chain | round | " + " | ".join(f"{t}: SR [95 % CI], distance" for t in terrains) + \
            " | gates: silhouette, NMI, JS, entropy |"
     lines = [head, "|" + " --- |" * (3 + len(terrains))]
@@ -167,7 +162,7 @@ def table(chains):
                 cells.append(f"{r[0]:.2f} [{r[1]:.3f}, {r[2]:.3f}], {r[3]:.2f} m" if r else "")
             g = ", ".join(f"{v:.3f}" for v in gates) if gates else ""
             lines.append(f"| {label} | {k} | " + " | ".join(cells) + f" | {g} |")
-    terrains = probe_terrains(chains)
+    terrains = keys_in_order(chains, "probe")
     if terrains:
         lines += ["", "| chain | round | " + " | ".join(f"{t}: episode length, reward per step" for t in terrains) + " |",
                   "|" + " --- |" * (2 + len(terrains))]
@@ -189,21 +184,21 @@ def plot(chains, out):
     except ImportError as e:
         print(f"plot_dagger.py: {e} (install python3-matplotlib)", file=sys.stderr)
         return 77
-    terrains = terrain_names(chains)
-    probed = probe_terrains(chains)
+    terrains = keys_in_order(chains, "bench")
+    probed = keys_in_order(chains, "probe")
     n = len(terrains) + 1 + (1 if probed else 0)
     fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 3.6))
     gate_ax = axes[len(terrains)]
     for i, (label, rounds) in enumerate(chains):
         colour = f"C{i % 10}"  # (one colour per chain in every panel, the gates' too)
         for ax, t in zip(axes, terrains):
-            pts = [(rnd[0], rnd[1][t][3]) for rnd in rounds if t in rnd[1]]
+            pts = [(rnd.k, rnd.bench[t][3]) for rnd in rounds if t in rnd.bench]
             ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", color=colour, label=label)
-        pts = [(rnd[0], rnd[2][1]) for rnd in rounds if rnd[2]]
+        pts = [(rnd.k, rnd.gates[1]) for rnd in rounds if rnd.gates]
         if pts:
             gate_ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", color=colour, label=label)
         for j, t in enumerate(probed):  # (a line style per terrain)
-            pts = [(rnd[0], rnd[3][t][2]) for rnd in rounds if t in rnd[3]]
+            pts = [(rnd.k, rnd.probe[t][2]) for rnd in rounds if t in rnd.probe]
             if pts:
                 axes[-1].plot([p[0] for p in pts], [p[1] for p in pts], marker="o", color=colour,
                               linestyle=("-", "--", ":", "-.")[j % 4], label=f"{label}, {t}")
