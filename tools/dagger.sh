@@ -38,7 +38,9 @@
 #
 # After each model, its benchmark on flat ground and the slope (100 robots, one thread) goes
 # to OUT/<model>.bench. The probe and the benchmark are deterministic for the same arguments;
-# the fit is PyTorch's on the CPU with OMP_NUM_THREADS=2 (tools/fit_policy.py, --seed 0).
+# the fit is PyTorch's on the CPU with OMP_NUM_THREADS=2 (tools/fit_policy.py, --seed 0),
+# whose last bits depend on the BLAS it runs on (the fit's log names it; with the reference
+# BLAS the fits are about four times slower than with OpenBLAS: tools/setup_deps.sh train).
 # The dumps take about 2 GB by round 7; a round takes 10-20 minutes on two cores, the fits
 # growing with the data set.
 set -euo pipefail

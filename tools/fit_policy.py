@@ -49,6 +49,26 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "pyt
 from fit_labels import before_fall, load  # noqa: E402
 
 
+def blas_library(maps="/proc/self/maps"):
+    """The BLAS this process has loaded (maps: its memory map), as the file's folder and name (Debian: blas/ the
+    reference BLAS, openblas-pthread/ or openblas-serial/ OpenBLAS), or None.
+
+    Debian's PyTorch does its matrix products through libblas.so.3, which is the reference BLAS
+    unless an optimised one (OpenBLAS, BLIS, MKL) is installed as the alternative; the fits are
+    about four times faster with OpenBLAS, and their last bits depend on which one it is."""
+    found = []
+    try:
+        with open(maps) as f:
+            found = sorted({line.split()[-1] for line in f if len(line.split()) >= 6})
+    except OSError:
+        return None
+    for prefix in ("libblas.so", "libopenblas", "libblis", "libmkl_rt"):
+        for path in found:
+            if os.path.basename(path).startswith(prefix):
+                return os.path.join(os.path.basename(os.path.dirname(path)), os.path.basename(path))
+    return None
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("model")
@@ -76,6 +96,12 @@ def main():
         sys.exit(77)
     import cmoe_file
     import cmoe_twin
+
+    blas = blas_library()
+    print(f"BLAS: {blas or 'not found'}")
+    if blas is not None and blas.startswith("blas/"):
+        print("fit_policy.py: PyTorch runs on the reference BLAS; with OpenBLAS (apt-get install libopenblas0) "
+              "the fit is about four times faster", file=sys.stderr)
 
     try:
         kind, config, meta, tensors = cmoe_file.read_model(a.model)

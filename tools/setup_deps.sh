@@ -8,6 +8,9 @@
 #   tools/setup_deps.sh mujoco   MuJoCo 2.2.2 and the qhull headers its CMake package needs
 #   tools/setup_deps.sh python   PyTorch, NumPy, scikit-learn and Matplotlib: the fixture
 #                                generators in tools/golden/ and the analysis plots
+#   tools/setup_deps.sh train    build + python + OpenBLAS: tools/dagger.sh and tools/fit_policy.py
+#                                (PyTorch's matrix products on OpenBLAS instead of the reference
+#                                BLAS make the fits about four times faster)
 #
 # As root it runs apt-get; otherwise it prints the apt-get line and exits 1 when something is
 # missing. Nothing is installed when everything is already there.
@@ -21,8 +24,10 @@ for group in "$@"; do
                  python3-numpy python3-sklearn python3-matplotlib libmujoco-dev libqhull-dev) ;;
     python) want+=(python3-torch python3-numpy python3-sklearn python3-matplotlib) ;;
     mujoco) want+=(libmujoco-dev libqhull-dev) ;;
+    train) want+=(cmake make g++ libeigen3-dev nlohmann-json3-dev doctest-dev python3-torch python3-numpy
+                  python3-sklearn python3-matplotlib libopenblas0) ;;
     bench) want+=(cmake make g++ libeigen3-dev nlohmann-json3-dev doctest-dev libtorch-dev libopenblas-dev) ;;
-    *) echo "setup_deps.sh: unknown group '$group' (build, test, python, bench, mujoco)" >&2; exit 2 ;;
+    *) echo "setup_deps.sh: unknown group '$group' (build, test, python, train, bench, mujoco)" >&2; exit 2 ;;
   esac
 done
 

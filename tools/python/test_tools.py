@@ -467,6 +467,7 @@ class FitPolicyBlind(unittest.TestCase):
                                 "--epochs", "1", "--batch", "64", "--ignore-last-action"],
                                capture_output=True, text=True)
             self.assertIn("wrote", r.stdout, r.stderr)
+            self.assertRegex(r.stdout.splitlines()[0], r"^BLAS: [\w.-]+/lib\w*blas", "the fit names its BLAS")
             _, _, meta, fitted = cmoe_file.read_model(out)
         self.assertTrue(meta.get("fitted_ignoring_last_action"))
         names = ["gating_network.0.weight"] + [f"experts.{i}.actor.0.weight" for i in range(config["n_experts"])]
@@ -477,6 +478,34 @@ class FitPolicyBlind(unittest.TestCase):
             others = np.ones(w.shape[1], bool)
             others[cols] = False
             self.assertTrue(np.any(w[:, others] != w0[:, others]), name)
+
+
+class FitPolicyBlas(unittest.TestCase):
+    """fit_policy.blas_library on hand-written memory maps: libblas.so.3 is the one PyTorch's
+    products resolve to, so it names that one even when OpenBLAS is mapped too (through
+    liblapack), names OpenBLAS when it is the only one, and None when there is none."""
+
+    LINE = "7f00000000-7f00001000 r-xp 00000000 fe:01 123 {}\n"
+
+    def blas_of(self, paths):
+        import fit_policy
+        with tempfile.TemporaryDirectory() as d:
+            maps = os.path.join(d, "maps")
+            with open(maps, "w") as f:
+                f.write("55d0000000-55d0001000 r--p 00000000 00:00 0 \n")  # (an anonymous mapping)
+                f.writelines(self.LINE.format(p) for p in paths)
+            return fit_policy.blas_library(maps)
+
+    def test_names_the_blas_in_use(self):
+        lib = "/usr/lib/x86_64-linux-gnu/"
+        self.assertEqual(self.blas_of([lib + "openblas-serial/libopenblas-r0.3.21.so", lib + "blas/libblas.so.3.11.0",
+                                       lib + "openblas-serial/liblapack.so.3"]), "blas/libblas.so.3.11.0")
+        self.assertEqual(self.blas_of([lib + "openblas-pthread/libopenblasp-r0.3.21.so"]),
+                         "openblas-pthread/libopenblasp-r0.3.21.so")
+        self.assertIsNone(self.blas_of([lib + "libc.so.6", lib + "liblapack.so.3"]))
+        import fit_policy
+        with tempfile.TemporaryDirectory() as d:
+            self.assertIsNone(fit_policy.blas_library(os.path.join(d, "no-maps")))
 
 
 class FitPolicyContrastive(unittest.TestCase):
