@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: BSD-3-Clause
 """DAgger chains side by side, round by round (tools/dagger.sh's output directories):
 
-    /usr/bin/python3 tools/plot_dagger.py LABEL=DIR [LABEL=DIR ...] [--out FIG.png]
+    /usr/bin/python3 tools/plot_dagger.py LABEL=DIR[,DIR...] [LABEL=DIR[,DIR...] ...] [--out FIG.png]
 
 For every chain, the models DIR/me.cmoe (round 0, the clone) and DIR/md1.cmoe, DIR/md2.cmoe, ...
 that have a benchmark (DIR/<model>.bench, cmoe_benchmark's table, which dagger.sh writes), and,
@@ -18,6 +18,14 @@ with the model's own episodes on the training task, as the next round's probe ra
 and the reward per step), per terrain. With --out, a figure: mean distance on each terrain,
 the gates' NMI and the training task's reward per step against the round, a line per chain.
 
+Several directories under one label are that variant's chains with other seeds (dagger.sh
+--seed S), in the order given: their rows are named LABEL #0, LABEL #1, ... and a last table
+pools them at the last round they all have, per terrain of the benchmark: the success rate
+over every robot of every chain with its 95 % Wilson interval and the chains' own rates, and
+the mean distance with the chains' standard deviation; the gates' metrics as mean and standard
+deviation over the chains that have them. The figure then draws the chains' mean, their range
+shaded.
+
 Exit status 0; 1 on a missing or malformed input (the message names it); 77 without matplotlib
 (for --out).
 """
@@ -27,6 +35,10 @@ import json
 import os
 import re
 import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from summarize_runs import fmt, mean_sd, wilson  # noqa: E402
 
 
 class InputError(Exception):
@@ -41,11 +53,13 @@ ROW = re.compile(r"^(\S+)\s+([0-9.]+)\s+\[([0-9.]+),\s*([0-9.]+)\]\s+(-?[0-9.]+)
 
 
 DIFFICULTY = re.compile(r"\bdifficulty ([0-9.]+)")
+ROBOTS = re.compile(r"\b([0-9]+) robots per terrain")
 
 
 def read_bench(path, tag=False):
-    """{terrain: (success rate, ci low, ci high, distance)} from cmoe_benchmark's table; with
-    tag, each terrain named with the difficulty of the table's heading (stairs_up@0.30)."""
+    """{terrain: (success rate, ci low, ci high, distance, robots)} from cmoe_benchmark's table
+    (robots: from the heading, None when it does not say); with tag, each terrain named with
+    the difficulty of the table's heading (stairs_up@0.30)."""
     try:
         with open(path) as f:
             lines = f.read().splitlines()
@@ -54,11 +68,15 @@ def read_bench(path, tag=False):
     rows = {}
     header = False
     suffix = None if tag else ""
+    robots = None
     for n, line in enumerate(lines, 1):
         if line.startswith("#"):
             m = DIFFICULTY.search(line)
             if tag and m and suffix is None:
                 suffix = "@" + m.group(1)
+            m = ROBOTS.search(line)
+            if m and robots is None:
+                robots = int(m.group(1))
             continue
         if not line.strip():
             continue
@@ -70,7 +88,7 @@ def read_bench(path, tag=False):
             raise InputError(f"{path}:{n}: not a row of cmoe_benchmark's table: {line[:60]!r}")
         if suffix is None:
             raise InputError(f"{path}:{n}: a row before the heading that names the difficulty")
-        rows[m.group(1) + suffix] = tuple(float(m.group(k)) for k in range(2, 6))
+        rows[m.group(1) + suffix] = tuple(float(m.group(k)) for k in range(2, 6)) + (robots,)
     if not rows:
         raise InputError(f"{path}: no terrain rows")
     return rows
@@ -175,7 +193,37 @@ def table(chains):
     return "\n".join(lines)
 
 
-def plot(chains, out):
+def pooled(groups):
+    """The table of the labels with several chains, at the last round all of them have."""
+    groups = [(label, runs) for label, runs in groups if len(runs) > 1]
+    if not groups:
+        return ""
+    terrains = keys_in_order([c for _, runs in groups for c in runs], "bench")
+    lines = ["| variant | round | chains | " + " | ".join(f"{t}: SR [95 % CI] (the chains'), distance ± sd" for t in terrains) +
+             " | gates: silhouette, NMI, JS, entropy (mean ± sd) |", "|" + " --- |" * (4 + len(terrains))]
+    for label, runs in groups:
+        k = min(len(rounds) for _, rounds in runs) - 1
+        at = [rounds[k] for _, rounds in runs]
+        cells = []
+        for t in terrains:
+            rows = [rnd.bench.get(t) for rnd in at]
+            if any(r is None for r in rows):
+                cells.append("")
+                continue
+            if any(r[4] is None for r in rows):
+                raise InputError(f"{label}, round {k}, {t}: a benchmark whose heading does not say how many robots")
+            wins, n = sum(round(r[0] * r[4]) for r in rows), sum(r[4] for r in rows)
+            lo, hi = wilson(wins, n)
+            m, sd = mean_sd([r[3] for r in rows])
+            cells.append(f"{wins / n:.3f} [{lo:.3f}, {hi:.3f}] ({' / '.join(f'{r[0]:.2f}' for r in rows)}), {fmt(m)} ± {fmt(sd)} m")
+        gates = [rnd.gates for rnd in at if rnd.gates]
+        g = ", ".join("%s ± %s" % tuple(fmt(v, 3) for v in mean_sd([x[i] for x in gates])) for i in range(4)) + \
+            (f" ({len(gates)} of {len(at)})" if len(gates) < len(at) else "") if gates else ""
+        lines.append(f"| {label} | {k} | {len(at)} | " + " | ".join(cells) + f" | {g} |")
+    return "\n".join(lines)
+
+
+def plot(groups, out):
     try:
         import matplotlib
 
@@ -184,24 +232,36 @@ def plot(chains, out):
     except ImportError as e:
         print(f"plot_dagger.py: {e} (install python3-matplotlib)", file=sys.stderr)
         return 77
+    chains = [c for _, runs in groups for c in runs]
     terrains = keys_in_order(chains, "bench")
     probed = keys_in_order(chains, "probe")
     n = len(terrains) + 1 + (1 if probed else 0)
     fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 3.6))
     gate_ax = axes[len(terrains)]
-    for i, (label, rounds) in enumerate(chains):
-        colour = f"C{i % 10}"  # (one colour per chain in every panel, the gates' too)
+
+    def draw(ax, runs, value, **style):  # the chains' mean against the round, their range shaded
+        ks = sorted({rnd.k for _, rounds in runs for rnd in rounds})
+        pts = []
+        for k in ks:
+            vs = [value(rnd) for _, rounds in runs for rnd in rounds if rnd.k == k]
+            vs = [v for v in vs if v is not None]
+            if vs:
+                pts.append((k, sum(vs) / len(vs), min(vs), max(vs)))
+        if not pts:
+            return
+        ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", **style)
+        if len(runs) > 1:
+            ax.fill_between([p[0] for p in pts], [p[2] for p in pts], [p[3] for p in pts], color=style["color"], alpha=0.15)
+
+    for i, (label, runs) in enumerate(groups):
+        colour = f"C{i % 10}"  # (one colour per label in every panel, the gates' too)
+        name = label if len(runs) == 1 else f"{label} ({len(runs)} chains)"
         for ax, t in zip(axes, terrains):
-            pts = [(rnd.k, rnd.bench[t][3]) for rnd in rounds if t in rnd.bench]
-            ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", color=colour, label=label)
-        pts = [(rnd.k, rnd.gates[1]) for rnd in rounds if rnd.gates]
-        if pts:
-            gate_ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", color=colour, label=label)
+            draw(ax, runs, lambda rnd: rnd.bench[t][3] if t in rnd.bench else None, color=colour, label=name)
+        draw(gate_ax, runs, lambda rnd: rnd.gates[1] if rnd.gates else None, color=colour, label=name)
         for j, t in enumerate(probed):  # (a line style per terrain)
-            pts = [(rnd.k, rnd.probe[t][2]) for rnd in rounds if t in rnd.probe]
-            if pts:
-                axes[-1].plot([p[0] for p in pts], [p[1] for p in pts], marker="o", color=colour,
-                              linestyle=("-", "--", ":", "-.")[j % 4], label=f"{label}, {t}")
+            draw(axes[-1], runs, lambda rnd: rnd.probe[t][2] if t in rnd.probe else None, color=colour,
+                 linestyle=("-", "--", ":", "-.")[j % 4], label=f"{name}, {t}")
     for ax, t in zip(axes, terrains):
         ax.set_title(f"{t}: mean distance (m)")
         ax.set_xlabel("DAgger round (0: the clone)")
@@ -220,22 +280,26 @@ def plot(chains, out):
 
 def main(argv):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("chains", nargs="+", metavar="LABEL=DIR")
+    ap.add_argument("chains", nargs="+", metavar="LABEL=DIR[,DIR...]")
     ap.add_argument("--out")
     a = ap.parse_args(argv)
     try:
-        chains = []
+        groups = []
         for spec in a.chains:
-            label, eq, d = spec.partition("=")
-            if not eq or not label or not d:
-                raise InputError(f"'{spec}': expected LABEL=DIR")
-            chains.append((label, read_chain(d)))
+            label, eq, dirs = spec.partition("=")
+            dirs = dirs.split(",") if dirs else []
+            if not eq or not label or not dirs or not all(dirs):
+                raise InputError(f"'{spec}': expected LABEL=DIR or LABEL=DIR,DIR,...")
+            groups.append((label, [(label if len(dirs) == 1 else f"{label} #{i}", read_chain(d)) for i, d in enumerate(dirs)]))
+        text, seeds = table([c for _, runs in groups for c in runs]), pooled(groups)
     except InputError as e:
         print(f"plot_dagger.py: {e}", file=sys.stderr)
         return 1
-    print(table(chains))
+    print(text)
+    if seeds:
+        print("\n" + seeds)
     if a.out:
-        rc = plot(chains, a.out)
+        rc = plot(groups, a.out)
         if rc:
             return rc
         print(f"wrote {a.out}")

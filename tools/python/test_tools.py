@@ -264,12 +264,12 @@ class PlotDagger(unittest.TestCase):
             "flat            %.3f   [0.085, 0.221]     %.2f m   0.42 m/s  23.2 -0.02 m 34/48/0/18\n"
             "slope           0.000   [0.000, 0.037]     1.01 m   0.44 m/s   6.6 -0.01 m 19/79/0/2\n")
 
-    def chain(self, d, rounds, gates_at=()):
+    def chain(self, d, rounds, gates_at=(), rate=0.1):
         os.makedirs(d, exist_ok=True)
         for k in range(rounds):
             stem = "me" if k == 0 else "md%d" % k
             with open(os.path.join(d, stem + ".cmoe.bench"), "w") as f:
-                f.write(self.ROWS % (0.1 * k, 1.5 + k))
+                f.write(self.ROWS % (rate * k, 1.5 + 10 * rate * k))
             if k in gates_at:
                 os.makedirs(os.path.join(d, "an_" + stem))
                 with open(os.path.join(d, "an_" + stem, "analysis.json"), "w") as f:
@@ -350,6 +350,29 @@ class PlotDagger(unittest.TestCase):
             rc, _, err = self.run_tool(["P=" + d])
             self.assertEqual(rc, 1)
             self.assertIn("dg3.log: not a report of cmoe_reward_probe --policy", err)
+
+    def test_seeds_pooled_at_their_last_common_round(self):
+        # two chains of one variant: rows M #0 and M #1, then the pooled table at round 1 (the
+        # second chain stops there): 10 + 20 of 200 robots, the interval by hand (Wilson, z 1.96)
+        with tempfile.TemporaryDirectory() as d:
+            a, b = os.path.join(d, "a"), os.path.join(d, "b")
+            self.chain(a, 3, gates_at=(1,), rate=0.1)
+            self.chain(b, 2, rate=0.2)
+            rc, out, err = self.run_tool(["M=%s,%s" % (a, b), "--out", os.path.join(d, "f.png")])
+            self.assertEqual(rc, 0, err)
+            lines = out.splitlines()
+            self.assertEqual([l.split(" | ")[0] for l in lines if l.startswith("| M #")], ["| M #0"] * 3 + ["| M #1"] * 2)
+            row = [l for l in lines if l.startswith("| M | ")]
+            self.assertEqual(row, ["| M | 1 | 2 | 0.150 [0.107, 0.206] (0.10 / 0.20), 3.00 ± 0.71 m | "
+                                   "0.000 [0.000, 0.019] (0.00 / 0.00), 1.01 ± 0.00 m | "
+                                   "0.500 ± –, 0.260 ± –, 0.090 ± –, 0.930 ± – (1 of 2) |"])
+            with open(os.path.join(b, "md1.cmoe.bench"), "w") as f:  # (a heading without the robots)
+                f.write((self.ROWS % (0.2, 3.5)).replace("100 robots per terrain", "robots"))
+            rc, _, err = self.run_tool(["M=%s,%s" % (a, b)])
+            self.assertEqual(rc, 1)
+            self.assertIn("M, round 1, flat: a benchmark whose heading does not say how many robots", err)
+            rc, _, err = self.run_tool(["M=%s," % a])
+            self.assertIn("expected LABEL=DIR", err)
 
     def test_bad_inputs_are_named(self):
         with tempfile.TemporaryDirectory() as d:
