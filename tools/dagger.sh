@@ -41,8 +41,8 @@
 # the fit is PyTorch's on the CPU with OMP_NUM_THREADS=2 (tools/fit_policy.py, --seed 0),
 # whose last bits depend on the BLAS it runs on (the fit's log names it; with the reference
 # BLAS the fits are about four times slower than with OpenBLAS: tools/setup_deps.sh train).
-# The dumps take about 2 GB by round 7; a round takes 10-20 minutes on two cores, the fits
-# growing with the data set.
+# The dumps take about 2 GB by round 7; the clone and 7 rounds take about 23 minutes on two
+# cores with OpenBLAS, the fits growing with the data set.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -60,7 +60,7 @@ while [ $# -gt 0 ]; do
     --seed) seed=$2; shift 2 ;;
     --print) print=1; shift ;;
     --toy) toy=1; shift ;;
-    -h|--help) sed -n '3,43p' "$0"; exit 0 ;;
+    -h|--help) awk 'NR > 2 { if (!/^#/) exit; print }' "$0"; exit 0 ;;
     *) echo "dagger.sh: unknown argument '$1' (--help)" >&2; exit 2 ;;
   esac
 done
