@@ -217,8 +217,11 @@ def pooled(groups):
             m, sd = mean_sd([r[3] for r in rows])
             cells.append(f"{wins / n:.3f} [{lo:.3f}, {hi:.3f}] ({' / '.join(f'{r[0]:.2f}' for r in rows)}), {fmt(m)} ± {fmt(sd)} m")
         gates = [rnd.gates for rnd in at if rnd.gates]
-        g = ", ".join("%s ± %s" % tuple(fmt(v, 3) for v in mean_sd([x[i] for x in gates])) for i in range(4)) + \
-            (f" ({len(gates)} of {len(at)})" if len(gates) < len(at) else "") if gates else ""
+        g = ""
+        if gates:
+            g = ", ".join("%s ± %s" % tuple(fmt(v, 3) for v in mean_sd([x[i] for x in gates])) for i in range(4))
+            if len(gates) < len(at):  # (the chains with an analysis at that round)
+                g += f" ({len(gates)} of {len(at)})"
         lines.append(f"| {label} | {k} | {len(at)} | " + " | ".join(cells) + f" | {g} |")
     return "\n".join(lines)
 
