@@ -200,6 +200,15 @@ stairs_up ")
            COMMAND cmoe_benchmark --controller reactive --gait step_length=0.18 --robots 2 --seconds 1 --terrains flat)
   set_tests_properties(tool_cmoe_benchmark_reactive PROPERTIES PASS_REGULAR_EXPRESSION
                        "reactive flat-ground gait in the kinematic harness[^\n]*gait step_length=0.18[^\n]*\n[^\n]*\nflat ")
+  # the reactive gait's labels as actions (the imitation chains' expert), with a gait parameter;
+  # the harness only
+  add_test(NAME tool_cmoe_benchmark_expert
+           COMMAND cmoe_benchmark --controller expert --gait reactive_aware=1 --robots 2 --seconds 1 --terrains stairs_up)
+  set_tests_properties(tool_cmoe_benchmark_expert PROPERTIES PASS_REGULAR_EXPRESSION
+                       "reactive gait's labels as actions in the kinematic harness[^\n]*gait reactive_aware=1[^\n]*\n[^\n]*\nstairs_up ")
+  add_test(NAME tool_cmoe_benchmark_expert_harness_only
+           COMMAND cmoe_benchmark --controller expert --sim mujoco --robots 2 --seconds 1 --terrains flat)
+  set_tests_properties(tool_cmoe_benchmark_expert_harness_only PROPERTIES WILL_FAIL TRUE)
   add_test(NAME tool_cmoe_benchmark_bad_terrain
            COMMAND cmoe_benchmark --controller zero --terrains lava)
   set_tests_properties(tool_cmoe_benchmark_bad_terrain PROPERTIES WILL_FAIL TRUE)

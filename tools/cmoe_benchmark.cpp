@@ -2,13 +2,16 @@
 // cmoe_benchmark: the paper's runway benchmark on the kinematic harness for a model file or a
 // built-in controller (zero: the default pose held; scripted: the scripted flat-ground gait at
 // the physics rate; aware: the scripted gait with its terrain-aware footholds and swing;
-// reactive: the reactive gait, which reads its phase from the state instead of a clock); MODEL
+// reactive: the reactive gait, which reads its phase from the state instead of a clock;
+// expert: the reactive gait's labels for imitation executed as a policy's actions, the expert
+// of tools/dagger.sh and the ceiling of its students: cmoe::run_benchmark_expert, on the
+// terrain-aware gait's settings with --gait's on top, the harness only); MODEL
 // is an actor-critic file or a policy file (its spec and test vector are checked);
 // prints the paper-style table and writes it as JSON. `--sim mujoco` runs it in MuJoCo instead
 // (when built with MuJoCo; any controller: the scripted gaits read MuJoCo's model through its adapter), `--sim both` in both and prints
 // how the two agree robot by robot (same runways, spawn points and random streams).
 //
-//   cmoe_benchmark (MODEL | --controller zero|scripted|aware|reactive) [--sim harness|mujoco|both]
+//   cmoe_benchmark (MODEL | --controller zero|scripted|aware|reactive|expert) [--sim harness|mujoco|both]
 //                  [--robots N] [--difficulty D] [--terrains a,b,..]
 //                  [--seconds S] [--speed V] [--variants K] [--threads T] [--seed S]
 //                  [--tilt-limit RAD] [--no-noise] [--randomization] [--harness NAME=VALUE]...
@@ -37,11 +40,12 @@ namespace {
 
 int usage() {
   std::fprintf(stderr,
-               "usage: cmoe_benchmark (MODEL | --controller zero|scripted|aware|reactive) [--sim harness|mujoco|both]\n"
+               "usage: cmoe_benchmark (MODEL | --controller zero|scripted|aware|reactive|expert) [--sim harness|mujoco|both]\n"
                "         [--robots N] [--difficulty D]\n"
                "         [--terrains flat,slope,stairs_up,stairs_down,discrete,gap,hurdle,mix1,mix2]\n"
                "         [--seconds S] [--speed V] [--variants K] [--threads T] [--seed S]\n"
-               "         [--tilt-limit RAD] [--no-noise] [--randomization] [--harness NAME=VALUE]... [--json FILE]\n");
+               "         [--tilt-limit RAD] [--no-noise] [--randomization] [--harness NAME=VALUE]... [--gait NAME=VALUE]...\n"
+               "         [--json FILE]\n");
   return 2;
 }
 
@@ -108,15 +112,18 @@ int main(int argc, char** argv) {
     who = "scripted terrain-aware gait";
   } else if (controller == "reactive") {
     who = "reactive flat-ground gait";
+  } else if (controller == "expert") {
+    who = "reactive gait's labels as actions";
   } else {
-    std::fprintf(stderr, "--controller: unknown controller '%s' (zero, scripted, aware, reactive)\n", controller.c_str());
+    std::fprintf(stderr, "--controller: unknown controller '%s' (zero, scripted, aware, reactive, expert)\n", controller.c_str());
     return 2;
   }
-  const bool scripted = controller == "scripted" || controller == "aware" || controller == "reactive";
-  const cmoe::GaitKind kind = controller == "reactive" ? cmoe::GaitKind::Reactive : cmoe::GaitKind::Scripted;
-  cmoe::ScriptedGaitConfig gait = controller == "aware" ? cmoe::terrain_aware_gait() : cmoe::ScriptedGaitConfig{};
+  const bool expert = controller == "expert";
+  const bool scripted = controller == "scripted" || controller == "aware" || controller == "reactive" || expert;
+  const cmoe::GaitKind kind = controller == "reactive" || expert ? cmoe::GaitKind::Reactive : cmoe::GaitKind::Scripted;
+  cmoe::ScriptedGaitConfig gait = controller == "aware" || expert ? cmoe::terrain_aware_gait() : cmoe::ScriptedGaitConfig{};
   if (!gait_kvs.empty() && !scripted) {
-    std::fprintf(stderr, "--gait: only for --controller scripted, aware or reactive\n");
+    std::fprintf(stderr, "--gait: only for --controller scripted, aware, reactive or expert\n");
     return 2;
   }
   std::string gait_overrides;  // (for the header)
@@ -133,6 +140,10 @@ int main(int argc, char** argv) {
   }
   if (sim != "harness" && sim != "mujoco" && sim != "both") {
     std::fprintf(stderr, "--sim: unknown simulator '%s' (harness, mujoco, both)\n", sim.c_str());
+    return 2;
+  }
+  if (expert && sim != "harness") {
+    std::fprintf(stderr, "--controller expert: the harness only (its look-ahead runs on a copy of the simulator)\n");
     return 2;
   }
 #if !defined(CMOE_TOOLS_HAVE_MUJOCO)
@@ -152,7 +163,14 @@ int main(int argc, char** argv) {
   cmoe::Result<cmoe::BenchmarkReport> report = cmoe::make_error(cmoe::ErrorCode::InvalidArgument, "sim", "a run", "none");
   if (sim != "mujoco") {
     const auto t0 = std::chrono::steady_clock::now();
-    report = scripted ? cmoe::run_benchmark_scripted(c, gait, hc, kind) : cmoe::run_benchmark(c, make, hc);
+    if (expert) {
+      cmoe::GaitExpertConfig xc;
+      xc.gait = gait;
+      xc.gait_kind = kind;
+      report = cmoe::run_benchmark_expert(c, xc, hc);
+    } else {
+      report = scripted ? cmoe::run_benchmark_scripted(c, gait, hc, kind) : cmoe::run_benchmark(c, make, hc);
+    }
     if (!report) {
       std::fprintf(stderr, "%s\n", report.error().message().c_str());
       return 1;

@@ -2,8 +2,9 @@
 // The reactive gait on the kinematic harness: it walks flat ground and a runway for a whole
 // episode; its command is a function of the simulator's state (two gaits with different pasts
 // give the same command at the same state, bit for bit, where the scripted gait's do not); it
-// takes over a walk the scripted gait began, at any phase; it runs through the benchmark; as
-// the imitation expert its labels walk the task and depend on the state alone; in double
+// takes over a walk the scripted gait began, at any phase; it runs through the benchmark, and so
+// do its labels as actions (run_benchmark_expert); as the imitation expert its labels walk the
+// task and depend on the state alone; in double
 // support it pulls back a pelvis pushed beyond the wait's end; and it steps off from a pelvis
 // leaning out over its feet; after a late lift it starts the pelvis from rest; and with
 // swing_floor it does not put the swing foot down short on a slope's crest; with reactive_aware it
@@ -227,6 +228,41 @@ TEST_CASE("the reactive expert's labels walk the task and depend on the state al
   CHECK(equal == compared);
   CHECK(follows.restarts() == 0);
   CHECK(follows.teacher().kind() == GaitKind::Reactive);
+}
+
+TEST_CASE("the benchmark with the reactive expert's labels as actions") {
+  BenchmarkConfig c;
+  c.robots = 4;
+  c.threads = 1;
+  c.seconds = 10;
+  c.terrains = {TerrainType::Flat};
+  GaitExpertConfig xc;
+  xc.gait_kind = GaitKind::Reactive;
+  const auto rep = run_benchmark_expert(c, xc);
+  REQUIRE(rep.ok());
+  const TerrainResult& t = rep.value().terrains.at(0);
+  // the zero action on the same runways and spawn points stands
+  const auto zero = run_benchmark(c, [](Index) { return zero_controller(); });
+  REQUIRE(zero.ok());
+  const TerrainResult& z = zero.value().terrains.at(0);
+  MESSAGE("the reactive expert's labels, flat, 10 s: success " << t.success_rate << ", " << t.mean_distance
+                                                               << " m; the zero action " << z.mean_distance << " m");
+  CHECK(t.success_rate >= 0.75);
+  CHECK(t.mean_distance > 3.0);
+  CHECK(std::abs(z.mean_distance) < 0.5);
+  // each robot's labels depend on its own state alone: the same report on two threads
+  c.threads = 2;
+  const auto two = run_benchmark_expert(c, xc);
+  REQUIRE(two.ok());
+  for (std::size_t r = 0; r < t.episodes.size(); ++r) {
+    CHECK(two.value().terrains.at(0).episodes.at(r).progress == t.episodes.at(r).progress);
+    CHECK(two.value().terrains.at(0).episodes.at(r).end == t.episodes.at(r).end);
+  }
+  // a configuration out of range is refused by name
+  xc.label_smoothing = 2;
+  const auto bad = run_benchmark_expert(c, xc);
+  REQUIRE_FALSE(bad.ok());
+  CHECK(bad.error().message().find("label_smoothing") != std::string::npos);
 }
 
 TEST_CASE("gait kinds by name") {

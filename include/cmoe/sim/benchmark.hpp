@@ -23,7 +23,7 @@
 /// closed loop can carry that into a robot's outcome. A controller whose columns do not depend
 /// on the batch (the zero action, the scripted gait) gives the same report on any thread
 /// count. `run_benchmark_scripted` runs the scripted gait (sim/scripted_gait.hpp) instead, at
-/// the physics rate.
+/// the physics rate, and `run_benchmark_expert` a gait expert's labels as the actions.
 ///
 /// A `BenchmarkObserver` sees every robot after every policy step (position, time, which
 /// thread's controller acted for it and in which column): with `model_controller`'s gate
@@ -38,6 +38,7 @@
 #include "cmoe/core/types.hpp"
 #include "cmoe/policy/actor_critic.hpp"
 #include "cmoe/sim/benchmark_report.hpp"
+#include "cmoe/sim/gait_expert.hpp"
 #include "cmoe/sim/kinematic_harness.hpp"
 #include "cmoe/sim/locomotion_task.hpp"
 #include "cmoe/sim/reactive_gait.hpp"
@@ -51,7 +52,7 @@
 #include <memory>      // shared_ptr
 #include <string>      // string
 #include <thread>      // thread
-#include <type_traits>  // is_same
+#include <type_traits>  // conditional_t, is_copy_constructible_v, is_same
 #include <vector>      // vector
 
 namespace cmoe {
@@ -95,6 +96,7 @@ struct TerrainRunOptions {
   std::function<Heightfield(Rng&)> runway;
   std::string name;
   GaitKind gait_kind = GaitKind::Scripted;  ///< with `gait`: which gait runs it
+  const GaitExpertConfig* expert = nullptr;  ///< the gait expert's labels as the actions (run_benchmark_expert)
 };
 
 // one robot's feet, read before every physics step: its footfalls, and how far forward its
@@ -131,6 +133,7 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
                           TerrainType t, Index terrain_index, const std::function<BatchController(Index)>& controller_for,
                           const TerrainRunOptions& opt = {}) {
   const ScriptedGaitConfig* gait = opt.gait;
+  const GaitExpertConfig* expert = opt.expert;
   TerrainResult res;
   res.terrain = t;
   res.name = opt.name.empty() ? std::string(to_string(t)) : opt.name;
@@ -157,8 +160,11 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
   auto work = [&](Index thread, Index lo, Index hi) {
     const Index B = hi - lo;
     if (B <= 0) return;
-    BatchController ctl = gait ? BatchController() : controller_for(thread);
+    BatchController ctl = gait || expert ? BatchController() : controller_for(thread);
     std::vector<WalkingGait> gaits;
+    // (the gait expert runs its look-ahead on a copy of the simulator)
+    constexpr bool can_label = is_gait_model_v<A> && std::is_copy_constructible_v<A>;
+    std::vector<std::conditional_t<can_label, GaitExpert<A>, char>> experts;
     std::vector<A> sims;
     std::vector<LocomotionTask<A>> tasks;
     std::vector<Rng> rngs;
@@ -185,6 +191,12 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
           gaits.back().reset(sims.back());
         }
       }
+      if constexpr (can_label) {
+        if (expert) {
+          experts.emplace_back(*expert);
+          experts.back().reset(sims.back());
+        }
+      }
     }
     const Index n_obs = tasks.front().layout().actor_size, n_act = robot.n_joints();
     Matrix<float> obs(n_obs, B), actions(n_act, B);
@@ -193,7 +205,7 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
     Vector<double> a(n_act);
     const Index steps = static_cast<Index>(std::lround(c.seconds / robot.policy_dt()));
     for (Index s = 0; s < steps; ++s) {
-      if (!gait) {
+      if (!gait && !expert) {
         for (Index i = 0; i < B; ++i) {
           tasks[static_cast<std::size_t>(i)].actor_observation(o);
           obs.col(i) = o;
@@ -219,7 +231,22 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
                 rngs[k]);
           }
         }
-        if (!gait) {
+        if constexpr (can_label) {
+          if (expert) {
+            // the label at the policy step's start, executed as a policy's action; the expert
+            // follows every physics step
+            GaitExpert<A>& x = experts[k];
+            x.label(sims[k], robot, a, &tasks[k].state().action);
+            out = tasks[k].step_with_commands(
+                sims[k], a,
+                [&x, &ft](const A& h, JointCommand&) {
+                  ft.observe(h);
+                  x.observe(h);
+                },
+                rngs[k]);
+          }
+        }
+        if (!gait && !expert) {
           for (Index j = 0; j < n_act; ++j) a(j) = actions.rows() == n_act ? static_cast<double>(actions(j, i)) : 0.0;
           // (the PD command as the action gives it: the feet are only read)
           out = tasks[k].step_with_commands(sims[k], a, [&ft](const A& h, JointCommand&) { ft.observe(h); }, rngs[k]);
@@ -314,6 +341,29 @@ inline Result<BenchmarkReport> run_benchmark_scripted(const BenchmarkConfig& c, 
     rep.terrains.push_back(
         detail::run_terrain<KinematicHarness>(c, hc.robot, detail::harness_maker(hc), c.terrains[i], static_cast<Index>(i), {},
                                               detail::TerrainRunOptions{&gait, nullptr, {}, {}, kind}));
+  return rep;
+}
+
+/// Runs the benchmark with a gait expert's labels as the actions (sim/gait_expert.hpp; one
+/// expert per robot, reset with it): at every policy step the label at the robot's state goes
+/// through the task's action path like a policy's action (its delay, gain factors and clip),
+/// and the expert follows every physics step. An imitation policy fitted to those labels can
+/// do no better than this, whatever its observations: it is the ceiling of the imitation
+/// chains (tools/dagger.sh), where `run_benchmark_scripted` runs the teacher's gait itself at
+/// the physics rate.
+inline Result<BenchmarkReport> run_benchmark_expert(const BenchmarkConfig& c, const GaitExpertConfig& expert,
+                                                   const HarnessConfig& hc = {}) {
+  if (Status s = validate(c); !s) return s.error();
+  if (Status s = validate(hc); !s) return s.error();
+  if (Status s = validate(expert); !s) return s.error();
+  BenchmarkReport rep;
+  rep.config = c;
+  for (std::size_t i = 0; i < c.terrains.size(); ++i) {
+    detail::TerrainRunOptions opt;
+    opt.expert = &expert;
+    rep.terrains.push_back(detail::run_terrain<KinematicHarness>(c, hc.robot, detail::harness_maker(hc), c.terrains[i],
+                                                                 static_cast<Index>(i), {}, opt));
+  }
   return rep;
 }
 
