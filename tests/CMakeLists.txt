@@ -206,6 +206,12 @@ stairs_up ")
            COMMAND cmoe_benchmark --controller expert --gait reactive_aware=1 --robots 2 --seconds 1 --terrains stairs_up)
   set_tests_properties(tool_cmoe_benchmark_expert PROPERTIES PASS_REGULAR_EXPRESSION
                        "reactive gait's labels as actions in the kinematic harness[^\n]*gait reactive_aware=1[^\n]*\n[^\n]*\nstairs_up ")
+  add_test(NAME tool_cmoe_benchmark_action_delay
+           COMMAND cmoe_benchmark --controller zero --action-delay 0 --robots 2 --seconds 1 --terrains flat)
+  set_tests_properties(tool_cmoe_benchmark_action_delay PROPERTIES PASS_REGULAR_EXPRESSION "action delay 0-0 physics steps")
+  add_test(NAME tool_cmoe_benchmark_action_delay_bad
+           COMMAND cmoe_benchmark --controller zero --action-delay 1.5 --robots 2 --seconds 1 --terrains flat)
+  set_tests_properties(tool_cmoe_benchmark_action_delay_bad PROPERTIES WILL_FAIL TRUE)
   add_test(NAME tool_cmoe_benchmark_expert_harness_only
            COMMAND cmoe_benchmark --controller expert --sim mujoco --robots 2 --seconds 1 --terrains flat)
   set_tests_properties(tool_cmoe_benchmark_expert_harness_only PROPERTIES WILL_FAIL TRUE)

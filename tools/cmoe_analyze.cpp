@@ -12,7 +12,8 @@
 //   cmoe_analyze (MODEL | --untrained cmoe|vanilla_moe|base) [--init-seed S] [--out DIR]
 //                [--every K] [--no-course] [--no-ablation] [--renormalize]
 //                [--robots N] [--difficulty D] [--terrains a,b,..] [--seconds S] [--speed V]
-//                [--variants K] [--threads T] [--seed S] [--tilt-limit RAD] [--no-noise] [--randomization]
+//                [--variants K] [--threads T] [--seed S] [--tilt-limit RAD] [--action-delay N] [--no-noise]
+//                [--randomization]
 // (--untrained: a freshly initialised policy of the authors' sizes, the baseline of the metrics)
 
 #include "cmoe/analysis.hpp"
@@ -34,7 +35,8 @@ int usage() {
                "usage: cmoe_analyze (MODEL | --untrained cmoe|vanilla_moe|base) [--init-seed S] [--out DIR]\n"
                "         [--every K] [--no-course] [--no-ablation] [--renormalize]\n"
                "         [--robots N] [--difficulty D] [--terrains a,b,..] [--seconds S] [--speed V]\n"
-               "         [--variants K] [--threads T] [--seed S] [--tilt-limit RAD] [--no-noise] [--randomization]\n");
+               "         [--variants K] [--threads T] [--seed S] [--tilt-limit RAD] [--action-delay N] [--no-noise]\n"
+               "         [--randomization]\n");
   return 2;
 }
 

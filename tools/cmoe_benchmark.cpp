@@ -14,11 +14,12 @@
 //   cmoe_benchmark (MODEL | --controller zero|scripted|aware|reactive|expert) [--sim harness|mujoco|both]
 //                  [--robots N] [--difficulty D] [--terrains a,b,..]
 //                  [--seconds S] [--speed V] [--variants K] [--threads T] [--seed S]
-//                  [--tilt-limit RAD] [--no-noise] [--randomization] [--harness NAME=VALUE]...
-//                  [--gait NAME=VALUE]... [--json FILE]
+//                  [--tilt-limit RAD] [--action-delay N] [--no-noise] [--randomization]
+//                  [--harness NAME=VALUE]... [--gait NAME=VALUE]... [--json FILE]
 // (--harness: a HarnessConfig parameter, cmoe::set_harness_parameter's names; --gait: a
 // ScriptedGaitConfig parameter of the scripted controllers, cmoe::set_gait_parameter's names;
-// for sweeps)
+// for sweeps; --action-delay N: the task's action delay drawn per robot in [0, N] physics
+// steps, 3 by default, as in training)
 
 #include "cmoe/io.hpp"
 #include "cmoe/sim.hpp"
@@ -44,8 +45,8 @@ int usage() {
                "         [--robots N] [--difficulty D]\n"
                "         [--terrains flat,slope,stairs_up,stairs_down,discrete,gap,hurdle,mix1,mix2]\n"
                "         [--seconds S] [--speed V] [--variants K] [--threads T] [--seed S]\n"
-               "         [--tilt-limit RAD] [--no-noise] [--randomization] [--harness NAME=VALUE]... [--gait NAME=VALUE]...\n"
-               "         [--json FILE]\n");
+               "         [--tilt-limit RAD] [--action-delay N] [--no-noise] [--randomization]\n"
+               "         [--harness NAME=VALUE]... [--gait NAME=VALUE]... [--json FILE]\n");
   return 2;
 }
 
@@ -154,9 +155,9 @@ int main(int argc, char** argv) {
 #endif
   auto header = [&](const char* where, double secs) {
     std::printf("# %s in %s: %ld robots per terrain, difficulty %.2f, %.1f m/s for %.0f s (success: >= %.0f%% of it), tilt limit %.3f rad, "
-                "noise %s, randomisation %s%s%s%s%s (%.1f s)\n",
+                "action delay 0-%ld physics steps, noise %s, randomisation %s%s%s%s%s (%.1f s)\n",
                 who.c_str(), where, static_cast<long>(c.robots), c.difficulty, c.speed, c.seconds, 100 * c.success_progress,
-                c.tilt_limit, c.observation_noise ? "on" : "off", c.randomization ? "on" : "off",
+                c.tilt_limit, static_cast<long>(c.action_delay_max), c.observation_noise ? "on" : "off", c.randomization ? "on" : "off",
                 overrides.empty() ? "" : ", harness ", overrides.c_str(), gait_overrides.empty() ? "" : ", gait ",
                 gait_overrides.c_str(), secs);
   };

@@ -7,6 +7,7 @@
 #include "cmoe/sim/benchmark.hpp"
 #include "tool_args.hpp"
 
+#include <cmath>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -64,6 +65,9 @@ inline bool parse_benchmark_option(int argc, char** argv, int& i, cmoe::Benchmar
   else if (a == "--threads") { if (value(v)) c.threads = static_cast<cmoe::Index>(v); }
   else if (a == "--seed") { if (value(v)) c.seed = static_cast<std::uint64_t>(v); }
   else if (a == "--tilt-limit") { if (value(v)) c.tilt_limit = v; }
+  else if (a == "--action-delay") {  // (-1, out of range, for anything but an integer in [0, 64])
+    if (value(v)) c.action_delay_max = v >= 0 && v <= 64 && v == std::floor(v) ? static_cast<cmoe::Index>(v) : -1;
+  }
   else if (a == "--no-noise") c.observation_noise = c.height_noise = false;
   else if (a == "--randomization") c.randomization = true;
   else if (a == "--terrains") {

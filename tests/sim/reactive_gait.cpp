@@ -258,6 +258,14 @@ TEST_CASE("the benchmark with the reactive expert's labels as actions") {
     CHECK(two.value().terrains.at(0).episodes.at(r).progress == t.episodes.at(r).progress);
     CHECK(two.value().terrains.at(0).episodes.at(r).end == t.episodes.at(r).end);
   }
+  // the action delay reaches the task: without it the robots walk otherwise
+  c.action_delay_max = 0;
+  const auto prompt = run_benchmark_expert(c, xc);
+  REQUIRE(prompt.ok());
+  int differ = 0;
+  for (std::size_t r = 0; r < t.episodes.size(); ++r)
+    differ += prompt.value().terrains.at(0).episodes.at(r).progress != t.episodes.at(r).progress ? 1 : 0;
+  CHECK(differ > 0);
   // a configuration out of range is refused by name
   xc.label_smoothing = 2;
   const auto bad = run_benchmark_expert(c, xc);

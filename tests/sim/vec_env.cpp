@@ -341,4 +341,13 @@ TEST_CASE("the benchmark is deterministic per seed and refuses bad configs") {
   c = BenchmarkConfig{};
   c.difficulty = 2;
   CHECK_FALSE(validate(c).ok());
+  for (Index d : {Index(-1), Index(65)}) {
+    c = BenchmarkConfig{};
+    c.action_delay_max = d;
+    REQUIRE_FALSE(validate(c).ok());
+    CHECK(validate(c).error().path == "action_delay_max");
+  }
+  c.action_delay_max = 0;
+  CHECK(validate(c).ok());
+  CHECK(io::benchmark_report_json(BenchmarkReport{c, {}})["config"]["action_delay_max"] == 0);
 }

@@ -42,6 +42,7 @@ inline Json benchmark_config_json(const BenchmarkConfig& c) {
               {"leaving_runway_fails", c.leaving_runway_fails},
               {"tilt_limit", c.tilt_limit},
               {"success_progress", c.success_progress},
+              {"action_delay_max", c.action_delay_max},
               {"seed", c.seed}};
 }
 

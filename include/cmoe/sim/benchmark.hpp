@@ -153,6 +153,7 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
   tc.randomization.enabled = c.randomization;
   tc.termination.tilt_limit = c.tilt_limit;
   tc.episode_seconds = c.seconds;
+  tc.action_delay_max = c.action_delay_max;
   const Index N = c.robots, T = std::min(c.threads, N);
   std::vector<double> progress(static_cast<std::size_t>(N), 0.0), walked(static_cast<std::size_t>(N), 0.0);
   std::vector<int> end(static_cast<std::size_t>(N), 0), left(static_cast<std::size_t>(N), 0);

@@ -53,6 +53,9 @@ struct BenchmarkConfig {
   bool leaving_runway_fails = true;
   double tilt_limit = 1.0;
   double success_progress = 0.5;  ///< fraction of speed x seconds a success must cover
+  /// the task's action delay, drawn per robot in [0, max] physics steps (TaskConfig's; 3, as
+  /// in training, by default)
+  Index action_delay_max = 3;
   Index threads = 1;
   std::uint64_t seed = 1;
 };
@@ -71,6 +74,8 @@ inline Status validate(const BenchmarkConfig& c) {
     return make_error(ErrorCode::OutOfRange, "tilt_limit", "in (0, pi]", std::to_string(c.tilt_limit));
   if (c.threads < 1 || c.threads > 256)
     return make_error(ErrorCode::OutOfRange, "threads", "in [1, 256]", std::to_string(c.threads));
+  if (c.action_delay_max < 0 || c.action_delay_max > 64)
+    return make_error(ErrorCode::OutOfRange, "action_delay_max", "in [0, 64] physics steps", std::to_string(c.action_delay_max));
   if (!(c.success_progress >= 0 && c.success_progress <= 1))
     return make_error(ErrorCode::OutOfRange, "success_progress", "in [0, 1]", std::to_string(c.success_progress));
   return {};
