@@ -50,13 +50,12 @@ from fit_labels import before_fall, load  # noqa: E402
 
 
 def blas_library(maps="/proc/self/maps"):
-    """The BLAS this process has loaded (maps: its memory map), as the file's folder and name (Debian: blas/ the
-    reference BLAS, openblas-pthread/ or openblas-serial/ OpenBLAS), or None.
+    """The BLAS this process has loaded (maps: its memory map), as the file's folder and name, or
+    None (Debian: blas/ the reference BLAS, openblas-pthread/ or openblas-serial/ OpenBLAS).
 
     Debian's PyTorch does its matrix products through libblas.so.3, which is the reference BLAS
     unless an optimised one (OpenBLAS, BLIS, MKL) is installed as the alternative; the fits are
     about four times faster with OpenBLAS, and their last bits depend on which one it is."""
-    found = []
     try:
         with open(maps) as f:
             found = sorted({line.split()[-1] for line in f if len(line.split()) >= 6})

@@ -139,11 +139,16 @@ def read_probes(d):
     return out
 
 
+def model_stem(k):
+    """The file stem of round k's model: me (the clone), then md1, md2, ..."""
+    return "me" if k == 0 else f"md{k}"
+
+
 def read_chain(d):
     """[Round] for the chain's models that have a benchmark."""
     out = []
     for k in range(0, 100):
-        stem = "me" if k == 0 else f"md{k}"
+        stem = model_stem(k)
         bench = os.path.join(d, stem + ".cmoe.bench")
         if not os.path.exists(bench):
             if k == 0:
@@ -155,7 +160,7 @@ def read_chain(d):
             rows.update(read_bench(rough, tag=True))
         out.append(Round(k, rows, read_gates(os.path.join(d, "an_" + stem, "analysis.json")), {}))
     probes = read_probes(d)
-    return [r._replace(probe=probes.get("me" if r.k == 0 else f"md{r.k}", {})) for r in out]
+    return [r._replace(probe=probes.get(model_stem(r.k), {})) for r in out]
 
 
 def keys_in_order(chains, field):
