@@ -4,7 +4,7 @@
 // the physics rate; aware: the scripted gait with its terrain-aware footholds and swing;
 // reactive: the reactive gait, which reads its phase from the state instead of a clock;
 // expert: the reactive gait's labels for imitation executed as a policy's actions, the expert
-// of tools/dagger.sh and the ceiling of its students: cmoe::run_benchmark_expert, on the
+// of tools/dagger.sh, what its students would do if exact: cmoe::run_benchmark_expert, on the
 // terrain-aware gait's settings with --gait's on top, the harness only); MODEL
 // is an actor-critic file or a policy file (its spec and test vector are checked);
 // prints the paper-style table and writes it as JSON. `--sim mujoco` runs it in MuJoCo instead

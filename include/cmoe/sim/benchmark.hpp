@@ -348,10 +348,10 @@ inline Result<BenchmarkReport> run_benchmark_scripted(const BenchmarkConfig& c, 
 /// Runs the benchmark with a gait expert's labels as the actions (sim/gait_expert.hpp; one
 /// expert per robot, reset with it): at every policy step the label at the robot's state goes
 /// through the task's action path like a policy's action (its delay, gain factors and clip),
-/// and the expert follows every physics step. An imitation policy fitted to those labels can
-/// do no better than this, whatever its observations: it is the ceiling of the imitation
-/// chains (tools/dagger.sh), where `run_benchmark_scripted` runs the teacher's gait itself at
-/// the physics rate.
+/// and the expert follows every physics step. A policy that imitated those labels exactly
+/// would walk like this, whatever its observations: the target of the imitation chains
+/// (tools/dagger.sh), where `run_benchmark_scripted` runs the teacher's gait itself at the
+/// physics rate.
 inline Result<BenchmarkReport> run_benchmark_expert(const BenchmarkConfig& c, const GaitExpertConfig& expert,
                                                    const HarnessConfig& hc = {}) {
   if (Status s = validate(c); !s) return s.error();
