@@ -45,7 +45,8 @@ inline bool parse_terrain_list(const std::string& list, std::vector<cmoe::Terrai
 }
 
 /// The benchmark's common options at argv[i] (advancing i past a value): true when taken.
-/// `bad` is set when the option is known but its value is not a number.
+/// `bad` is set when the option is known but its value is not a number (or, for
+/// --action-delay, not a whole one).
 inline bool parse_benchmark_option(int argc, char** argv, int& i, cmoe::BenchmarkConfig& c, bool& bad) {
   const std::string a = argv[i];
   auto value = [&](double& out) {
@@ -65,8 +66,13 @@ inline bool parse_benchmark_option(int argc, char** argv, int& i, cmoe::Benchmar
   else if (a == "--threads") { if (value(v)) c.threads = static_cast<cmoe::Index>(v); }
   else if (a == "--seed") { if (value(v)) c.seed = static_cast<std::uint64_t>(v); }
   else if (a == "--tilt-limit") { if (value(v)) c.tilt_limit = v; }
-  else if (a == "--action-delay") {  // (-1, out of range, for anything but an integer in [0, 64])
-    if (value(v)) c.action_delay_max = v >= 0 && v <= 64 && v == std::floor(v) ? static_cast<cmoe::Index>(v) : -1;
+  else if (a == "--action-delay") {  // (its range is validate()'s)
+    if (value(v) && !(v == std::floor(v) && std::abs(v) <= 1e6)) {
+      std::fprintf(stderr, "--action-delay: a whole number of physics steps, not %s\n", argv[i]);
+      bad = true;
+    } else if (!bad) {
+      c.action_delay_max = static_cast<cmoe::Index>(v);
+    }
   }
   else if (a == "--no-noise") c.observation_noise = c.height_noise = false;
   else if (a == "--randomization") c.randomization = true;

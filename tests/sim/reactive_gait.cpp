@@ -94,6 +94,16 @@ std::pair<int, int> same_commands(KinematicHarness& h, Gait& walked, const Gait&
   return {compared, equal};
 }
 
+// the benchmark on four flat runways for 10 s, one thread
+BenchmarkConfig four_flat_runways() {
+  BenchmarkConfig c;
+  c.robots = 4;
+  c.threads = 1;
+  c.seconds = 10;
+  c.terrains = {TerrainType::Flat};
+  return c;
+}
+
 }  // namespace
 
 TEST_CASE("the reactive gait walks flat ground and a flat runway for a whole episode") {
@@ -152,11 +162,7 @@ TEST_CASE("the reactive gait takes over a walk the scripted gait began, at any p
 }
 
 TEST_CASE("the reactive gait in the benchmark, and what it reads") {
-  BenchmarkConfig c;
-  c.robots = 4;
-  c.threads = 1;
-  c.seconds = 10;
-  c.terrains = {TerrainType::Flat};
+  const BenchmarkConfig c = four_flat_runways();
   const auto rep = run_benchmark_scripted(c, ScriptedGaitConfig{}, {}, GaitKind::Reactive);
   REQUIRE(rep.ok());
   const TerrainResult& t = rep.value().terrains.at(0);
@@ -231,11 +237,7 @@ TEST_CASE("the reactive expert's labels walk the task and depend on the state al
 }
 
 TEST_CASE("the benchmark with the reactive expert's labels as actions") {
-  BenchmarkConfig c;
-  c.robots = 4;
-  c.threads = 1;
-  c.seconds = 10;
-  c.terrains = {TerrainType::Flat};
+  BenchmarkConfig c = four_flat_runways();
   GaitExpertConfig xc;
   xc.gait_kind = GaitKind::Reactive;
   const auto rep = run_benchmark_expert(c, xc);
