@@ -206,6 +206,22 @@ stairs_up ")
            COMMAND cmoe_benchmark --controller expert --gait reactive_aware=1 --robots 2 --seconds 1 --terrains stairs_up)
   set_tests_properties(tool_cmoe_benchmark_expert PROPERTIES PASS_REGULAR_EXPRESSION
                        "reactive gait's labels as actions in the kinematic harness[^\n]*gait reactive_aware=1[^\n]*\n[^\n]*\nstairs_up ")
+  # its label options (cmoe_reward_probe's flags), in the heading and the JSON; only for it
+  add_test(NAME tool_cmoe_benchmark_expert_labels
+           COMMAND cmoe_benchmark --controller expert --expert-label targets --expert-label-bandwidth 40 --expert-smoothing 0.2
+                   --robots 2 --seconds 1 --terrains flat --json ${CMOE_TEST_TMP_DIR}/benchmark_expert_labels.json)
+  set_tests_properties(tool_cmoe_benchmark_expert_labels PROPERTIES FIXTURES_SETUP expert_labels_json PASS_REGULAR_EXPRESSION
+                       "labels as actions in the kinematic harness[^\n]*, labels targets \\(bandwidth 40 rad/s\\), smoothing 0.2 ")
+  add_test(NAME tool_cmoe_benchmark_expert_labels_json
+           COMMAND ${CMAKE_COMMAND} -E cat ${CMOE_TEST_TMP_DIR}/benchmark_expert_labels.json)
+  set_tests_properties(tool_cmoe_benchmark_expert_labels_json PROPERTIES FIXTURES_REQUIRED expert_labels_json
+                       PASS_REGULAR_EXPRESSION "\"expert_labels\": {[^}]*\"label\": \"targets\"")
+  add_test(NAME tool_cmoe_benchmark_expert_label_bad
+           COMMAND cmoe_benchmark --controller expert --expert-label pd --robots 2 --seconds 1 --terrains flat)
+  set_tests_properties(tool_cmoe_benchmark_expert_label_bad PROPERTIES WILL_FAIL TRUE)
+  add_test(NAME tool_cmoe_benchmark_label_needs_expert
+           COMMAND cmoe_benchmark --controller reactive --expert-smoothing 0.2 --robots 2 --seconds 1 --terrains flat)
+  set_tests_properties(tool_cmoe_benchmark_label_needs_expert PROPERTIES WILL_FAIL TRUE)
   add_test(NAME tool_cmoe_benchmark_action_delay
            COMMAND cmoe_benchmark --controller zero --action-delay 0 --robots 2 --seconds 1 --terrains flat)
   set_tests_properties(tool_cmoe_benchmark_action_delay PROPERTIES PASS_REGULAR_EXPRESSION "action delay 0-0 physics steps")

@@ -5,7 +5,9 @@
 // reactive: the reactive gait, which reads its phase from the state instead of a clock;
 // expert: the reactive gait's labels for imitation executed as a policy's actions, the expert
 // of tools/dagger.sh, what its students would do if exact: cmoe::run_benchmark_expert, on the
-// terrain-aware gait's settings with --gait's on top, the harness only); MODEL
+// terrain-aware gait's settings with --gait's on top, the harness only; --expert-label,
+// --expert-label-bandwidth and --expert-smoothing choose its labels as cmoe_reward_probe's
+// flags of the same names do); MODEL
 // is an actor-critic file or a policy file (its spec and test vector are checked);
 // prints the paper-style table and writes it as JSON. `--sim mujoco` runs it in MuJoCo instead
 // (when built with MuJoCo; any controller: the scripted gaits read MuJoCo's model through its adapter), `--sim both` in both and prints
@@ -16,6 +18,7 @@
 //                  [--seconds S] [--speed V] [--variants K] [--threads T] [--seed S]
 //                  [--tilt-limit RAD] [--action-delay N] [--no-noise] [--randomization]
 //                  [--harness NAME=VALUE]... [--gait NAME=VALUE]... [--json FILE]
+//                  [--expert-label torque|targets] [--expert-label-bandwidth W] [--expert-smoothing S]
 // (--harness: a HarnessConfig parameter, cmoe::set_harness_parameter's names; --gait: a
 // ScriptedGaitConfig parameter of the scripted controllers, cmoe::set_gait_parameter's names;
 // for sweeps; --action-delay N: the task's action delay drawn per robot in [0, N] physics
@@ -46,7 +49,8 @@ int usage() {
                "         [--terrains flat,slope,stairs_up,stairs_down,discrete,gap,hurdle,mix1,mix2]\n"
                "         [--seconds S] [--speed V] [--variants K] [--threads T] [--seed S]\n"
                "         [--tilt-limit RAD] [--action-delay N] [--no-noise] [--randomization]\n"
-               "         [--harness NAME=VALUE]... [--gait NAME=VALUE]... [--json FILE]\n");
+               "         [--harness NAME=VALUE]... [--gait NAME=VALUE]... [--json FILE]\n"
+               "         [--expert-label torque|targets] [--expert-label-bandwidth W] [--expert-smoothing S]\n");
   return 2;
 }
 
@@ -58,11 +62,17 @@ int main(int argc, char** argv) {
   std::string model_path, controller, json_path, overrides, sim = "harness";
   std::vector<std::pair<std::string, double>> override_list, gait_list;
   std::vector<std::string> gait_kvs;  // applied once the controller is known
+  cmoe::GaitExpertConfig xc;          // --controller expert: its label options
+  bool label_options = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     bool bad = false;
     if (cmoe_tools::parse_benchmark_option(argc, argv, i, c, bad)) {
       if (bad) return a == "--terrains" ? 2 : usage();
+    }
+    else if (cmoe_tools::parse_expert_label_option(argc, argv, i, xc, bad)) {
+      if (bad) return 2;
+      label_options = true;
     }
     else if (a == "--controller" && i + 1 < argc) controller = argv[++i];
     else if (a == "--sim" && i + 1 < argc) sim = argv[++i];
@@ -139,6 +149,30 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "--gait: %s\n", s.message().c_str());
     return 2;
   }
+  if (label_options && !expert) {
+    std::fprintf(stderr, "--expert-label, --expert-label-bandwidth, --expert-smoothing: only for --controller expert\n");
+    return 2;
+  }
+  xc.gait = gait;
+  xc.gait_kind = kind;
+  if (const cmoe::Status s = cmoe::validate(xc); !s) {
+    std::fprintf(stderr, "--expert-label-bandwidth, --expert-smoothing: %s\n", s.message().c_str());
+    return 2;
+  }
+  std::string labels;  // (for the header)
+  if (expert) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, ", labels %s", cmoe::to_string(xc.label));
+    labels = buf;
+    if (xc.label == cmoe::ExpertLabel::Targets) {
+      std::snprintf(buf, sizeof buf, " (bandwidth %g rad/s)", xc.label_bandwidth);
+      labels += buf;
+    }
+    if (xc.label_smoothing > 0) {
+      std::snprintf(buf, sizeof buf, ", smoothing %g", xc.label_smoothing);
+      labels += buf;
+    }
+  }
   if (sim != "harness" && sim != "mujoco" && sim != "both") {
     std::fprintf(stderr, "--sim: unknown simulator '%s' (harness, mujoco, both)\n", sim.c_str());
     return 2;
@@ -155,19 +189,16 @@ int main(int argc, char** argv) {
 #endif
   auto header = [&](const char* where, double secs) {
     std::printf("# %s in %s: %ld robots per terrain, difficulty %.2f, %.1f m/s for %.0f s (success: >= %.0f%% of it), tilt limit %.3f rad, "
-                "action delay 0-%ld physics steps, noise %s, randomisation %s%s%s%s%s (%.1f s)\n",
+                "action delay 0-%ld physics steps, noise %s, randomisation %s%s%s%s%s%s (%.1f s)\n",
                 who.c_str(), where, static_cast<long>(c.robots), c.difficulty, c.speed, c.seconds, 100 * c.success_progress,
                 c.tilt_limit, static_cast<long>(c.action_delay_max), c.observation_noise ? "on" : "off", c.randomization ? "on" : "off",
                 overrides.empty() ? "" : ", harness ", overrides.c_str(), gait_overrides.empty() ? "" : ", gait ",
-                gait_overrides.c_str(), secs);
+                gait_overrides.c_str(), labels.c_str(), secs);
   };
   cmoe::Result<cmoe::BenchmarkReport> report = cmoe::make_error(cmoe::ErrorCode::InvalidArgument, "sim", "a run", "none");
   if (sim != "mujoco") {
     const auto t0 = std::chrono::steady_clock::now();
     if (expert) {
-      cmoe::GaitExpertConfig xc;
-      xc.gait = gait;
-      xc.gait_kind = kind;
       report = cmoe::run_benchmark_expert(c, xc, hc);
     } else {
       report = scripted ? cmoe::run_benchmark_scripted(c, gait, hc, kind) : cmoe::run_benchmark(c, make, hc);
@@ -218,6 +249,10 @@ int main(int argc, char** argv) {
       j["gait_overrides"] = nlohmann::json::object();
       for (const auto& [n, x] : gait_list) j["gait_overrides"][n] = x;
     }
+    if (expert)
+      j["expert_labels"] = {{"label", cmoe::to_string(xc.label)},
+                            {"label_bandwidth", xc.label_bandwidth},
+                            {"label_smoothing", xc.label_smoothing}};
     f << j.dump(2) << "\n";
     if (!f) {
       std::fprintf(stderr, "%s: cannot write\n", json_path.c_str());

@@ -104,12 +104,12 @@ int usage() {
 
 int main(int argc, char** argv) {
   using namespace cmoe;
-  double episodes = 64, max_steps = 500, std_dev = 0.5, seed = 3, difficulty = 0.0, smoothing = 0, lift_wait = 0,
-         policy_mix = 0, label_bw = 0, noise_rho = 0;
+  double episodes = 64, max_steps = 500, std_dev = 0.5, seed = 3, difficulty = 0.0, lift_wait = 0, policy_mix = 0,
+         noise_rho = 0;
   ScriptedGaitConfig gait_config = terrain_aware_gait();
   std::string terrain_name = "flat", disturbances = "on", expert_replan = "restart", dump_path, policy_path, expert_kind = "scripted",
-              expert_label = "torque", start_pose = "randomised", obs_noise = "on";
-  ExpertLabel label = ExpertLabel::Torque;
+              start_pose = "randomised", obs_noise = "on";
+  GaitExpertConfig xc;  // its label options here, the rest below
   bool dump_noisy = false, dump_hidden = false;
   ExpertReplan replan = ExpertReplan::Restart;
   GaitKind kind = GaitKind::Scripted;
@@ -120,14 +120,15 @@ int main(int argc, char** argv) {
       ++i;
       return true;
     };
-    if (a == "--terrain" && i + 1 < argc) terrain_name = argv[++i];
+    bool bad = false;
+    if (cmoe_tools::parse_expert_label_option(argc, argv, i, xc, bad)) {
+      if (bad) return 2;
+    }
+    else if (a == "--terrain" && i + 1 < argc) terrain_name = argv[++i];
     else if (a == "--disturbances" && i + 1 < argc) disturbances = argv[++i];
     else if (a == "--expert-replan" && i + 1 < argc) expert_replan = argv[++i];
     else if (a == "--expert-kind" && i + 1 < argc) expert_kind = argv[++i];
-    else if (a == "--expert-label" && i + 1 < argc) expert_label = argv[++i];
-    else if (a == "--expert-label-bandwidth" && number(label_bw)) {}
     else if (a == "--expert-lift-wait" && number(lift_wait)) gait_config.lift_wait = lift_wait;
-    else if (a == "--expert-smoothing" && number(smoothing)) {}
     else if (a == "--dump-labels" && i + 1 < argc) dump_path = argv[++i];
     else if (a == "--dump-noisy") dump_noisy = true;
     else if (a == "--dump-hidden") dump_hidden = true;
@@ -163,23 +164,19 @@ int main(int argc, char** argv) {
         noise_rho < 1) ||
       (disturbances != "on" && disturbances != "off") || (start_pose != "randomised" && start_pose != "nominal") ||
       (obs_noise != "on" && obs_noise != "off") || (dump_hidden && dump_path.empty()) || !expert_replan_from_string(expert_replan, replan) ||
-      !gait_kind_from_string(expert_kind, kind) || !expert_label_from_string(expert_label, label)) {
+      !gait_kind_from_string(expert_kind, kind)) {
     std::fprintf(stderr, "--episodes, --steps: >= 1; --std in [0, 10]; --noise-correlation in [0, 1); --difficulty in [0, 1]; --seed >= 0;"
                          " --policy-mix in [0, 1]; --disturbances: on or off; --expert-replan: restart or continue;"
-                         " --expert-kind: scripted or reactive; --expert-label: torque or targets;"
+                         " --expert-kind: scripted or reactive;"
                          " --start-pose: randomised or nominal; --obs-noise: on or off; --dump-hidden: with"
                          " --dump-labels\n");
     return 2;
   }
-  GaitExpertConfig xc;
   xc.replan = replan;
   xc.gait = gait_config;
   xc.gait_kind = kind;
-  xc.label = label;
-  xc.label_bandwidth = label_bw;
-  xc.label_smoothing = smoothing;
   if (Status s = validate(xc); !s) {
-    std::fprintf(stderr, "--expert-lift-wait, --expert-gait, --expert-smoothing: %s\n", s.message().c_str());
+    std::fprintf(stderr, "--expert-lift-wait, --expert-gait, --expert-label-bandwidth, --expert-smoothing: %s\n", s.message().c_str());
     return 2;
   }
   ActorCritic<float> model;

@@ -188,15 +188,15 @@ int main(int argc, char** argv) {
   std::string variant_name = "cmoe", size = "small", out = "train", resume, init_model;
   std::string schedule = "adaptive", latent, positive, commands = "mixed", disturbances = "on", expert_mix = "environments",
               start_pose = "randomised";
-  std::string expert_replan = "restart", expert_observed = "executed", expert_kind = "scripted", expert_label = "torque";
+  std::string expert_replan = "restart", expert_observed = "executed", expert_kind = "scripted";
   cmoe::ExpertReplan replan = cmoe::ExpertReplan::Restart;
   cmoe::GaitKind gait_kind = cmoe::GaitKind::Scripted;
-  cmoe::ExpertLabel label_kind = cmoe::ExpertLabel::Torque;
+  cmoe::GaitExpertConfig expert_labels;  // (the label options: --expert-label, -label-bandwidth, -smoothing)
   double envs = 256, iterations = 500, steps = 24, threads = 2, seed = 1, every = 25;
   const double unset = std::numeric_limits<double>::quiet_NaN();
   double init_std = unset, epochs = unset, lr = unset, imitation = 0, imitation_iterations = unset, expert_share = 0, entropy_coef = unset;
-  double expert_iterations = unset, imitation_hold = 0, lift_wait = 0, label_smoothing = 0, replay = 0, replay_steps = 0,
-         label_bandwidth = 0, critic_warmup = 0, set_std = unset;
+  double expert_iterations = unset, imitation_hold = 0, lift_wait = 0, replay = 0, replay_steps = 0, critic_warmup = 0,
+         set_std = unset;
   std::vector<cmoe::Index> actor_hidden, critic_hidden;
   std::vector<std::pair<cmoe::RewardTerm, double>> reward_weights;  // --reward, in order
   bool quiet = false, fixed_std = false;
@@ -211,7 +211,11 @@ int main(int argc, char** argv) {
       ++i;
       return true;
     };
-    if (a == "--variant" && i + 1 < argc) variant_name = argv[++i];
+    bool bad = false;
+    if (cmoe_tools::parse_expert_label_option(argc, argv, i, expert_labels, bad)) {
+      if (bad) return 2;
+    }
+    else if (a == "--variant" && i + 1 < argc) variant_name = argv[++i];
     else if (a == "--size" && i + 1 < argc) size = argv[++i];
     else if (a == "--out" && i + 1 < argc) out = argv[++i];
     else if (a == "--resume" && i + 1 < argc) resume = argv[++i];
@@ -258,10 +262,7 @@ int main(int argc, char** argv) {
     else if (a == "--expert-iterations" && number(expert_iterations)) {}
     else if (a == "--expert-replan" && i + 1 < argc) expert_replan = argv[++i];
     else if (a == "--expert-kind" && i + 1 < argc) expert_kind = argv[++i];
-    else if (a == "--expert-label" && i + 1 < argc) expert_label = argv[++i];
-    else if (a == "--expert-label-bandwidth" && number(label_bandwidth)) {}
     else if (a == "--expert-observed" && i + 1 < argc) expert_observed = argv[++i];
-    else if (a == "--expert-smoothing" && number(label_smoothing)) {}
     else if (a == "--imitation-replay" && number(replay)) {}
     else if (a == "--imitation-replay-steps" && number(replay_steps)) {}
     else if (a == "--critic-warmup" && number(critic_warmup)) {}
@@ -329,10 +330,10 @@ int main(int argc, char** argv) {
       !(imitation_hold >= 0 && imitation_hold < imitation_iterations) ||
       !(expert_share >= 0 && expert_share <= 1) || (expert_share > 0 && !(imitation > 0)) ||
       (expert_mix != "environments" && expert_mix != "actions") || !cmoe::expert_replan_from_string(expert_replan, replan) ||
-      !cmoe::gait_kind_from_string(expert_kind, gait_kind) || !cmoe::expert_label_from_string(expert_label, label_kind) || (commands != "mixed" && commands != "forward") || (expert_observed != "executed" && expert_observed != "policy") ||
+      !cmoe::gait_kind_from_string(expert_kind, gait_kind) || (commands != "mixed" && commands != "forward") || (expert_observed != "executed" && expert_observed != "policy") ||
       (disturbances != "on" && disturbances != "off") || (start_pose != "randomised" && start_pose != "nominal")) {
     std::fprintf(stderr, "--imitation: in [0, 1e6]; --imitation-iterations, --expert-iterations: at least 1; --imitation-hold: in [0, --imitation-iterations); --expert-share: in [0, 1],"
-                         " with --imitation; --expert-mix: environments or actions; --expert-replan: continue or restart; --expert-kind: scripted or reactive; --expert-label: torque or targets; --expert-observed: executed or policy; --commands: mixed or forward; --disturbances: on or off; --start-pose: randomised or nominal\n");
+                         " with --imitation; --expert-mix: environments or actions; --expert-replan: continue or restart; --expert-kind: scripted or reactive; --expert-observed: executed or policy; --commands: mixed or forward; --disturbances: on or off; --start-pose: randomised or nominal\n");
     return 2;
   }
   if (!(critic_warmup >= 0 && critic_warmup <= 1e7 && critic_warmup == std::floor(critic_warmup)) ||
@@ -379,10 +380,10 @@ int main(int argc, char** argv) {
   ec.expert = imitation > 0;
   ec.expert_config.replan = replan;
   ec.expert_config.gait_kind = gait_kind;
-  ec.expert_config.label = label_kind;
-  ec.expert_config.label_bandwidth = label_bandwidth;
+  ec.expert_config.label = expert_labels.label;
+  ec.expert_config.label_bandwidth = expert_labels.label_bandwidth;
   ec.expert_config.gait = expert_gait;
-  ec.expert_config.label_smoothing = label_smoothing;
+  ec.expert_config.label_smoothing = expert_labels.label_smoothing;
   if (cmoe::Status s = cmoe::validate(ec.expert_config); !s) {  // (with or without --imitation)
     std::fprintf(stderr, "--expert-gait, --expert-smoothing, --expert-label-bandwidth: %s\n", s.message().c_str());
     return 2;
@@ -443,9 +444,9 @@ int main(int argc, char** argv) {
                {"imitation", imitation}, {"imitation_iterations", imitation_iterations},
                {"imitation_hold", imitation_hold}, {"expert_share", expert_share},
                {"expert_mix", expert_mix}, {"expert_iterations", expert_iterations},
-               {"expert_replan", expert_replan}, {"expert_kind", expert_kind}, {"expert_label", expert_label},
-               {"expert_label_bandwidth", label_bandwidth}, {"expert_lift_wait", expert_gait.lift_wait}, {"expert_gait", gait_overrides},
-               {"expert_observed", cmoe::to_string(observed)}, {"expert_label_smoothing", label_smoothing},
+               {"expert_replan", expert_replan}, {"expert_kind", expert_kind}, {"expert_label", cmoe::to_string(expert_labels.label)},
+               {"expert_label_bandwidth", expert_labels.label_bandwidth}, {"expert_lift_wait", expert_gait.lift_wait}, {"expert_gait", gait_overrides},
+               {"expert_observed", cmoe::to_string(observed)}, {"expert_label_smoothing", expert_labels.label_smoothing},
                {"imitation_replay", pc.imitation_replay}, {"imitation_replay_steps", pc.imitation_replay_steps},
                {"init_model", init_model}, {"critic_warmup", critic_warmup}, {"set_std", std::isnan(set_std) ? nlohmann::json() : nlohmann::json(set_std)},
                {"harness", harness_overrides},

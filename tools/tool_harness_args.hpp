@@ -1,8 +1,9 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // The tools' --harness NAME=VALUE and --gait NAME=VALUE: one HarnessConfig or
-// ScriptedGaitConfig parameter by name.
+// ScriptedGaitConfig parameter by name; the gait expert's label options.
 
+#include "cmoe/sim/gait_expert.hpp"
 #include "cmoe/sim/kinematic_harness.hpp"
 #include "cmoe/sim/scripted_gait.hpp"
 #include "tool_args.hpp"
@@ -38,6 +39,37 @@ inline bool parse_harness_override(const std::string& kv, cmoe::HarnessConfig& h
 inline bool parse_gait_override(const char* option, const std::string& kv, cmoe::ScriptedGaitConfig& gc, std::string& name,
                                 double& value) {
   return parse_parameter_override(option, kv, gc, cmoe::set_gait_parameter, name, value);
+}
+
+/// The gait expert's label options at argv[i] (advancing i past the value): --expert-label
+/// torque|targets, --expert-label-bandwidth W and --expert-smoothing S, into `c`'s label,
+/// label_bandwidth and label_smoothing. True when taken; `bad` is set (with a message on stderr
+/// naming the option) when the value is missing, not a label kind or not a number. The ranges
+/// are validate(GaitExpertConfig)'s.
+inline bool parse_expert_label_option(int argc, char** argv, int& i, cmoe::GaitExpertConfig& c, bool& bad) {
+  const std::string a = argv[i];
+  if (a != "--expert-label" && a != "--expert-label-bandwidth" && a != "--expert-smoothing") return false;
+  if (i + 1 >= argc) {
+    std::fprintf(stderr, "%s: needs a value\n", a.c_str());
+    bad = true;
+    return true;
+  }
+  const char* v = argv[++i];
+  if (a == "--expert-label") {
+    if (!cmoe::expert_label_from_string(v, c.label)) {
+      std::fprintf(stderr, "--expert-label: torque or targets, not '%s'\n", v);
+      bad = true;
+    }
+    return true;
+  }
+  double x = 0;
+  if (!parse_number(v, x)) {
+    std::fprintf(stderr, "%s: a number, not '%s'\n", a.c_str(), v);
+    bad = true;
+    return true;
+  }
+  (a == "--expert-label-bandwidth" ? c.label_bandwidth : c.label_smoothing) = x;
+  return true;
 }
 
 }  // namespace cmoe_tools

@@ -268,6 +268,16 @@ TEST_CASE("the benchmark with the reactive expert's labels as actions") {
   for (std::size_t r = 0; r < t.episodes.size(); ++r)
     differ += prompt.value().terrains.at(0).episodes.at(r).progress != t.episodes.at(r).progress ? 1 : 0;
   CHECK(differ > 0);
+  // so does the label's kind: the gait's targets through the PD walk otherwise than its torques
+  GaitExpertConfig targets = xc;
+  targets.label = ExpertLabel::Targets;
+  targets.label_bandwidth = 40;
+  const auto by_targets = run_benchmark_expert(c, targets);
+  REQUIRE(by_targets.ok());
+  differ = 0;
+  for (std::size_t r = 0; r < t.episodes.size(); ++r)
+    differ += by_targets.value().terrains.at(0).episodes.at(r).progress != prompt.value().terrains.at(0).episodes.at(r).progress ? 1 : 0;
+  CHECK(differ > 0);
   // a configuration out of range is refused by name
   xc.label_smoothing = 2;
   const auto bad = run_benchmark_expert(c, xc);
