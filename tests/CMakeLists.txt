@@ -590,6 +590,13 @@ if(CMOE_BASH)
                    --expert-gait swing_floor=0.02 --expert-gait speed=0.6)
   set_tests_properties(tool_dagger_print_expert_gait PROPERTIES
                        PASS_REGULAR_EXPRESSION "probe [^\n]*${_gait}[^\n]*o/en1.bin\n${_rounds}")
+  # --expert-label and --expert-label-bandwidth reach every dump's probe command (the clone's and round 1's)
+  set(_labels "--expert-label targets --expert-label-bandwidth 40 ")
+  add_test(NAME tool_dagger_print_expert_label
+           COMMAND ${CMOE_BASH} ${PROJECT_SOURCE_DIR}/tools/dagger.sh --print --rounds 1 --out o
+                   --expert-label targets --expert-label-bandwidth 40)
+  set_tests_properties(tool_dagger_print_expert_label PROPERTIES
+                       PASS_REGULAR_EXPRESSION "probe [^\n]*${_labels}[^\n]*o/en1.bin\n(.*\n)?[^\n]*probe [^\n]*${_labels}[^\n]*o/dg1.bin\n")
   # --contrastive reaches every fit (the clone's and rounds 1-2's)
   add_test(NAME tool_dagger_print_contrastive
            COMMAND ${CMOE_BASH} ${PROJECT_SOURCE_DIR}/tools/dagger.sh --print --rounds 2 --out o --contrastive 0.5)

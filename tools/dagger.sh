@@ -5,7 +5,8 @@
 # run picks up where it stopped.
 #
 #   bash tools/dagger.sh [--build DIR] [--out DIR] [--rounds K] [--from MODEL] [--recipe flat|rough]
-#                        [--seed S] [--expert-gait NAME=VALUE]... [--contrastive W] [--print] [--toy]
+#                        [--seed S] [--expert-gait NAME=VALUE]... [--expert-label torque|targets]
+#                        [--expert-label-bandwidth W] [--contrastive W] [--print] [--toy]
 #
 # --rounds K: 0 (the clone) to 8; 7, the default, made the shipped policy (round 8 did no
 # better: docs/results.md).
@@ -13,6 +14,9 @@
 # the same name). The chain starts from swing_floor=0, the expert of the shipped policy's labels
 # (the reactive gait's default is now 0.02); --expert-gait swing_floor=0.02 runs it with the
 # floor (docs/results.md, "DAgger with the swing floor in the expert").
+# --expert-label and --expert-label-bandwidth choose the expert's labels in every dump
+# (cmoe_reward_probe's flags of the same names; torque labels by default): `cmoe_benchmark
+# --controller expert` with the same flags measures what they do as actions.
 # --contrastive W adds W times CMoE's contrastive loss to every fit (tools/fit_policy.py; the
 # CMoE update's weight is 1; CMoE models only): the shipped policy was fitted without it.
 # --recipe rough trains on stairs and mixed terrain too. The expert climbs (reactive_aware=1,
@@ -47,7 +51,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 build=build/release out=runs/dagger rounds=7 from=models/cmoe_small_harness.cmoe print=0 toy=0 recipe=flat seed=0
-gait=() fit_flags=()
+gait=() labels=() fit_flags=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --build) build=$2; shift 2 ;;
@@ -55,6 +59,7 @@ while [ $# -gt 0 ]; do
     --rounds) rounds=$2; shift 2 ;;
     --from) from=$2; shift 2 ;;
     --expert-gait) gait+=(--expert-gait "$2"); shift 2 ;;
+    --expert-label|--expert-label-bandwidth) labels+=("$1" "$2"); shift 2 ;;
     --contrastive) fit_flags=(--contrastive "$2"); shift 2 ;;
     --recipe) recipe=$2; shift 2 ;;
     --seed) seed=$2; shift 2 ;;
@@ -117,7 +122,7 @@ for t in cmoe_reward_probe cmoe_benchmark; do
 done
 [ "$print" = 1 ] || mkdir -p "$out"
 export OMP_NUM_THREADS=2 OMP_WAIT_POLICY=passive
-probe=("$build/tools/cmoe_reward_probe" --disturbances off --expert-kind reactive --std 0.2 "${gait[@]}")
+probe=("$build/tools/cmoe_reward_probe" --disturbances off --expert-kind reactive --std 0.2 "${gait[@]}" "${labels[@]}")
 bench=(--robots 100 --terrains flat,slope --threads 1)
 rough_bench=(--robots 100 --terrains stairs_up,mix2 --difficulty 0.3 --threads 1)
 if [ "$toy" = 1 ]; then
