@@ -134,6 +134,11 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
                           const TerrainRunOptions& opt = {}) {
   const ScriptedGaitConfig* gait = opt.gait;
   const GaitExpertConfig* expert = opt.expert;
+  // (the gait expert runs its look-ahead on a copy of the simulator; an adapter that cannot run
+  // the gait or the expert would leave its robots standing, unstepped)
+  constexpr bool can_label = is_gait_model_v<A> && std::is_copy_constructible_v<A>;
+  CMOE_ASSERT(is_gait_model_v<A> || gait == nullptr, "run_terrain: the gait needs a gait model");
+  CMOE_ASSERT(can_label || expert == nullptr, "run_terrain: the gait expert needs a gait model that can be copied");
   TerrainResult res;
   res.terrain = t;
   res.name = opt.name.empty() ? std::string(to_string(t)) : opt.name;
@@ -163,8 +168,6 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
     if (B <= 0) return;
     BatchController ctl = gait || expert ? BatchController() : controller_for(thread);
     std::vector<WalkingGait> gaits;
-    // (the gait expert runs its look-ahead on a copy of the simulator)
-    constexpr bool can_label = is_gait_model_v<A> && std::is_copy_constructible_v<A>;
     std::vector<std::conditional_t<can_label, GaitExpert<A>, char>> experts;
     std::vector<A> sims;
     std::vector<LocomotionTask<A>> tasks;
