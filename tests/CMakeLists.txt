@@ -71,6 +71,7 @@ add_executable(cmoe_tests
   sim/mujoco_model.cpp
   sim/reactive_gait.cpp
   sim/scripted_gait.cpp
+  sim/shooting_label.cpp
   sim/vec_env.cpp
   terrain/elevation_map.cpp
   terrain/generators.cpp
@@ -216,6 +217,15 @@ stairs_up ")
            COMMAND ${CMAKE_COMMAND} -E cat ${CMOE_TEST_TMP_DIR}/benchmark_expert_labels.json)
   set_tests_properties(tool_cmoe_benchmark_expert_labels_json PROPERTIES FIXTURES_REQUIRED expert_labels_json
                        PASS_REGULAR_EXPRESSION "\"expert_labels\": {[^}]*\"label\": \"targets\"")
+  # the shooting labels, worked out after the task's action delay
+  add_test(NAME tool_cmoe_benchmark_expert_shooting
+           COMMAND cmoe_benchmark --controller expert --expert-label shooting --expert-label-delay 1
+                   --robots 2 --seconds 1 --terrains flat)
+  set_tests_properties(tool_cmoe_benchmark_expert_shooting PROPERTIES PASS_REGULAR_EXPRESSION
+                       "labels as actions in the kinematic harness[^\n]*, labels shooting, after the delay \\(")
+  add_test(NAME tool_cmoe_benchmark_expert_label_delay_bad
+           COMMAND cmoe_benchmark --controller expert --expert-label-delay 2 --robots 2 --seconds 1 --terrains flat)
+  set_tests_properties(tool_cmoe_benchmark_expert_label_delay_bad PROPERTIES WILL_FAIL TRUE)
   add_test(NAME tool_cmoe_benchmark_expert_label_bad
            COMMAND cmoe_benchmark --controller expert --expert-label pd --robots 2 --seconds 1 --terrains flat)
   set_tests_properties(tool_cmoe_benchmark_expert_label_bad PROPERTIES WILL_FAIL TRUE)
@@ -234,6 +244,28 @@ stairs_up ")
   add_test(NAME tool_cmoe_benchmark_bad_terrain
            COMMAND cmoe_benchmark --controller zero --terrains lava)
   set_tests_properties(tool_cmoe_benchmark_bad_terrain PROPERTIES WILL_FAIL TRUE)
+  # a model's robots handed over to the expert's labels (with the expert's gait option), in the
+  # heading and the JSON; a built-in controller, negative seconds and MuJoCo are refused
+  add_test(NAME tool_cmoe_benchmark_handover
+           COMMAND cmoe_benchmark ${PROJECT_SOURCE_DIR}/models/cmoe_small_harness.cmoe --handover-to-expert 0.5
+                   --gait reactive_aware=1 --robots 2 --seconds 1 --terrains flat --json ${CMOE_TEST_TMP_DIR}/benchmark_handover.json)
+  set_tests_properties(tool_cmoe_benchmark_handover PROPERTIES FIXTURES_SETUP handover_json PASS_REGULAR_EXPRESSION
+                       "cmoe_small_harness.cmoe, then the reactive gait's labels from 0.5 s in the kinematic harness[^\n]*gait reactive_aware=1, labels torque ")
+  add_test(NAME tool_cmoe_benchmark_handover_json
+           COMMAND ${CMAKE_COMMAND} -E cat ${CMOE_TEST_TMP_DIR}/benchmark_handover.json)
+  set_tests_properties(tool_cmoe_benchmark_handover_json PROPERTIES FIXTURES_REQUIRED handover_json
+                       PASS_REGULAR_EXPRESSION "\"handover_seconds\": 0.5")
+  add_test(NAME tool_cmoe_benchmark_handover_needs_model
+           COMMAND cmoe_benchmark --controller zero --handover-to-expert 1 --robots 2 --seconds 1 --terrains flat)
+  set_tests_properties(tool_cmoe_benchmark_handover_needs_model PROPERTIES WILL_FAIL TRUE)
+  add_test(NAME tool_cmoe_benchmark_handover_bad
+           COMMAND cmoe_benchmark ${PROJECT_SOURCE_DIR}/models/cmoe_small_harness.cmoe --handover-to-expert -1
+                   --robots 2 --seconds 1 --terrains flat)
+  set_tests_properties(tool_cmoe_benchmark_handover_bad PROPERTIES WILL_FAIL TRUE)
+  add_test(NAME tool_cmoe_benchmark_handover_harness_only
+           COMMAND cmoe_benchmark ${PROJECT_SOURCE_DIR}/models/cmoe_small_harness.cmoe --handover-to-expert 1 --sim mujoco
+                   --robots 2 --seconds 1 --terrains flat)
+  set_tests_properties(tool_cmoe_benchmark_handover_harness_only PROPERTIES WILL_FAIL TRUE)
   add_test(NAME tool_cmoe_benchmark_bad_model
            COMMAND cmoe_benchmark ${CMOE_TEST_TMP_DIR}/no_such_model.json)
   set_tests_properties(tool_cmoe_benchmark_bad_model PROPERTIES WILL_FAIL TRUE)
@@ -590,11 +622,12 @@ if(CMOE_BASH)
                    --expert-gait swing_floor=0.02 --expert-gait speed=0.6)
   set_tests_properties(tool_dagger_print_expert_gait PROPERTIES
                        PASS_REGULAR_EXPRESSION "probe [^\n]*${_gait}[^\n]*o/en1.bin\n${_rounds}")
-  # --expert-label and --expert-label-bandwidth reach every dump's probe command (the clone's and round 1's)
-  set(_labels "--expert-label targets --expert-label-bandwidth 40 ")
+  # --expert-label, --expert-label-bandwidth and --expert-label-delay reach every dump's probe
+  # command (the clone's and round 1's)
+  set(_labels "--expert-label targets --expert-label-bandwidth 40 --expert-label-delay 1 ")
   add_test(NAME tool_dagger_print_expert_label
            COMMAND ${CMOE_BASH} ${PROJECT_SOURCE_DIR}/tools/dagger.sh --print --rounds 1 --out o
-                   --expert-label targets --expert-label-bandwidth 40)
+                   --expert-label targets --expert-label-bandwidth 40 --expert-label-delay 1)
   set_tests_properties(tool_dagger_print_expert_label PROPERTIES
                        PASS_REGULAR_EXPRESSION "probe [^\n]*${_labels}[^\n]*o/en1.bin\n(.*\n)?[^\n]*probe [^\n]*${_labels}[^\n]*o/dg1.bin\n")
   # --contrastive reaches every fit (the clone's and rounds 1-2's)

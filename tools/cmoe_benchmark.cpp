@@ -6,8 +6,8 @@
 // expert: the reactive gait's labels for imitation executed as a policy's actions, the expert
 // of tools/dagger.sh, what its students would do if exact: cmoe::run_benchmark_expert, on the
 // terrain-aware gait's settings with --gait's on top, the harness only; --expert-label,
-// --expert-label-bandwidth and --expert-smoothing choose its labels as cmoe_reward_probe's
-// flags of the same names do); MODEL
+// --expert-label-bandwidth, --expert-smoothing and --expert-label-delay choose its labels as
+// cmoe_reward_probe's flags of the same names do); MODEL
 // is an actor-critic file or a policy file (its spec and test vector are checked);
 // prints the paper-style table and writes it as JSON. `--sim mujoco` runs it in MuJoCo instead
 // (when built with MuJoCo; any controller: the scripted gaits read MuJoCo's model through its adapter), `--sim both` in both and prints
@@ -18,8 +18,11 @@
 //                  [--seconds S] [--speed V] [--variants K] [--threads T] [--seed S]
 //                  [--tilt-limit RAD] [--action-delay N] [--no-noise] [--randomization]
 //                  [--harness NAME=VALUE]... [--gait NAME=VALUE]... [--json FILE]
-//                  [--expert-label torque|targets] [--expert-label-bandwidth W] [--expert-smoothing S]
-// (--harness: a HarnessConfig parameter, cmoe::set_harness_parameter's names; --gait: a
+//                  [--expert-label torque|targets|shooting] [--expert-label-bandwidth W] [--expert-smoothing S]
+//                  [--expert-label-delay 0|1] [--handover-to-expert S]
+// (--handover-to-expert S: MODEL drives each robot for S seconds, then the expert's labels,
+// with --gait's and the label options, from the states it left: cmoe::run_benchmark_handover;
+// --harness: a HarnessConfig parameter, cmoe::set_harness_parameter's names; --gait: a
 // ScriptedGaitConfig parameter of the scripted controllers, cmoe::set_gait_parameter's names;
 // for sweeps; --action-delay N: the task's action delay drawn per robot in [0, N] physics
 // steps, 3 by default, as in training)
@@ -50,7 +53,8 @@ int usage() {
                "         [--seconds S] [--speed V] [--variants K] [--threads T] [--seed S]\n"
                "         [--tilt-limit RAD] [--action-delay N] [--no-noise] [--randomization]\n"
                "         [--harness NAME=VALUE]... [--gait NAME=VALUE]... [--json FILE]\n"
-               "         [--expert-label torque|targets] [--expert-label-bandwidth W] [--expert-smoothing S]\n");
+               "         [--expert-label torque|targets|shooting] [--expert-label-bandwidth W] [--expert-smoothing S]\n"
+               "         [--expert-label-delay 0|1] [--handover-to-expert S]\n");
   return 2;
 }
 
@@ -64,6 +68,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> gait_kvs;  // applied once the controller is known
   cmoe::GaitExpertConfig xc;          // --controller expert: its label options
   bool label_options = false;
+  double handover = -1;  // --handover-to-expert S
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     bool bad = false;
@@ -75,6 +80,12 @@ int main(int argc, char** argv) {
       label_options = true;
     }
     else if (a == "--controller" && i + 1 < argc) controller = argv[++i];
+    else if (a == "--handover-to-expert" && i + 1 < argc) {
+      if (!cmoe_tools::parse_number(argv[++i], handover) || !(handover >= 0)) {
+        std::fprintf(stderr, "--handover-to-expert: seconds >= 0, not '%s'\n", argv[i]);
+        return 2;
+      }
+    }
     else if (a == "--sim" && i + 1 < argc) sim = argv[++i];
     else if (a == "--json" && i + 1 < argc) json_path = argv[++i];
     else if (a == "--harness" && i + 1 < argc) {
@@ -129,12 +140,23 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "--controller: unknown controller '%s' (zero, scripted, aware, reactive, expert)\n", controller.c_str());
     return 2;
   }
-  const bool expert = controller == "expert";
+  const bool handing = handover >= 0;
+  if (handing && model_path.empty()) {
+    std::fprintf(stderr, "--handover-to-expert: hands a MODEL's robots over, not a --controller's\n");
+    return 2;
+  }
+  if (handing) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, ", then the reactive gait's labels from %g s", handover);
+    who += buf;
+  }
+  // (a handover's expert is --controller expert's, with its gait and label options)
+  const bool expert = controller == "expert" || handing;
   const bool scripted = controller == "scripted" || controller == "aware" || controller == "reactive" || expert;
   const cmoe::GaitKind kind = controller == "reactive" || expert ? cmoe::GaitKind::Reactive : cmoe::GaitKind::Scripted;
   cmoe::ScriptedGaitConfig gait = controller == "aware" || expert ? cmoe::terrain_aware_gait() : cmoe::ScriptedGaitConfig{};
   if (!gait_kvs.empty() && !scripted) {
-    std::fprintf(stderr, "--gait: only for --controller scripted, aware, reactive or expert\n");
+    std::fprintf(stderr, "--gait: only for --controller scripted, aware, reactive or expert, or --handover-to-expert\n");
     return 2;
   }
   std::string gait_overrides;  // (for the header)
@@ -150,7 +172,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (label_options && !expert) {
-    std::fprintf(stderr, "--expert-label, --expert-label-bandwidth, --expert-smoothing: only for --controller expert\n");
+    std::fprintf(stderr, "--expert-label, --expert-label-bandwidth, --expert-smoothing, --expert-label-delay: only for --controller expert\n");
     return 2;
   }
   xc.gait = gait;
@@ -172,6 +194,7 @@ int main(int argc, char** argv) {
       std::snprintf(buf, sizeof buf, ", smoothing %g", xc.label_smoothing);
       labels += buf;
     }
+    if (xc.label_after_delay) labels += ", after the delay";
   }
   if (sim != "harness" && sim != "mujoco" && sim != "both") {
     std::fprintf(stderr, "--sim: unknown simulator '%s' (harness, mujoco, both)\n", sim.c_str());
@@ -198,7 +221,9 @@ int main(int argc, char** argv) {
   cmoe::Result<cmoe::BenchmarkReport> report = cmoe::make_error(cmoe::ErrorCode::InvalidArgument, "sim", "a run", "none");
   if (sim != "mujoco") {
     const auto t0 = std::chrono::steady_clock::now();
-    if (expert) {
+    if (handing) {
+      report = cmoe::run_benchmark_handover(c, make, xc, handover, hc);
+    } else if (expert) {
       report = cmoe::run_benchmark_expert(c, xc, hc);
     } else {
       report = scripted ? cmoe::run_benchmark_scripted(c, gait, hc, kind) : cmoe::run_benchmark(c, make, hc);
@@ -245,6 +270,7 @@ int main(int argc, char** argv) {
     j["simulator"] = sim == "mujoco" ? "mujoco" : "harness";
     j["harness_overrides"] = nlohmann::json::object();
     for (const auto& [n, x] : override_list) j["harness_overrides"][n] = x;
+    if (handing) j["handover_seconds"] = handover;
     if (scripted) {
       j["gait_overrides"] = nlohmann::json::object();
       for (const auto& [n, x] : gait_list) j["gait_overrides"][n] = x;
@@ -252,7 +278,8 @@ int main(int argc, char** argv) {
     if (expert)
       j["expert_labels"] = {{"label", cmoe::to_string(xc.label)},
                             {"label_bandwidth", xc.label_bandwidth},
-                            {"label_smoothing", xc.label_smoothing}};
+                            {"label_smoothing", xc.label_smoothing},
+                            {"label_after_delay", xc.label_after_delay}};
     f << j.dump(2) << "\n";
     if (!f) {
       std::fprintf(stderr, "%s: cannot write\n", json_path.c_str());

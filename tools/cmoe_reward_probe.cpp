@@ -26,7 +26,7 @@
 //                     [--difficulty D] [--disturbances on|off] [--expert-replan restart|continue]
 //                     [--expert-lift-wait F] [--expert-gait NAME=VALUE]... [--expert-smoothing S]
 //                     [--dump-labels FILE] [--policy MODEL] [--policy-mix F]
-//                     [--expert-kind scripted|reactive] [--expert-label torque|targets]
+//                     [--expert-kind scripted|reactive] [--expert-label torque|targets|shooting]
 //                     [--expert-label-bandwidth W] [--dump-noisy] [--start-pose randomised|nominal]
 //                     [--obs-noise on|off] [--dump-hidden] [--noise-correlation R]
 //
@@ -38,7 +38,9 @@
 // --expert-kind reactive makes the reactive gait (sim/reactive_gait.hpp) the expert and the
 // gait of those rows. --expert-label targets labels with the gait's joint targets, their
 // feed-forward and --expert-label-bandwidth W of feedback through the PD instead of its
-// torques (GaitExpertConfig::label, sim/gait_expert.hpp).
+// torques (GaitExpertConfig::label, sim/gait_expert.hpp); --expert-label shooting with the
+// held target whose step ends where the gait's does; --expert-label-delay 1 works the label
+// out after the task's action delay (GaitExpertConfig::label_after_delay).
 // --dump-labels FILE writes the `expert` row's policy observations and labels, for
 // tools/fit_labels.py: the 8 bytes "CMOELBL1", int32 observation size and action count, then
 // per policy step float32 [actor observation, label, episode index]; with --policy, the
@@ -94,7 +96,8 @@ int usage() {
                "         [--disturbances on|off] [--expert-replan restart|continue] [--expert-lift-wait F]\n"
                "         [--expert-gait NAME=VALUE]... [--expert-smoothing S] [--dump-labels FILE]\n"
                "         [--policy MODEL] [--policy-mix F] [--expert-kind scripted|reactive]\n"
-               "         [--expert-label torque|targets] [--expert-label-bandwidth W] [--dump-noisy]\n"
+               "         [--expert-label torque|targets|shooting] [--expert-label-bandwidth W] [--dump-noisy]\n"
+               "         [--expert-label-delay 0|1]\n"
                "         [--start-pose randomised|nominal] [--obs-noise on|off] [--dump-hidden]\n"
                "         [--noise-correlation R]\n");
   return 2;
@@ -251,7 +254,7 @@ int main(int argc, char** argv) {
         } else if (mode == 2) {
           o = task.step_with_commands(sim, a, [&](const KinematicHarness& h, JointCommand& c) { gait.command(h, c); }, rng);
         } else if (mode >= 4) {
-          expert.label(sim, robot, a, &task.state().action);
+          expert.label(sim, robot, a, &task.state().action, task.action_delay());
           if ((mode == dump_mode && dump) || mode == 6) task.actor_observation(obs);
           if (mode == dump_mode && dump) {
             // the state the observation does not carry (none without --dump-hidden; see the
@@ -347,9 +350,9 @@ int main(int argc, char** argv) {
                 p.worst, p.vx / p.steps, static_cast<long>(p.falls[0]), static_cast<long>(p.falls[1]),
                 static_cast<long>(p.falls[2]));
   }
-  std::printf("(the %s expert, %s labels, took up its plan again %ld and %ld times in %g episodes, without and with"
+  std::printf("(the %s expert, %s labels%s, took up its plan again %ld and %ld times in %g episodes, without and with"
               " the noise: %s; label smoothing %.2f, tracking bandwidth %.1f rad/s; noise std %.3f, correlation %.2f)\n",
-              to_string(xc.gait_kind), to_string(xc.label), static_cast<long>(replans[4]), static_cast<long>(replans[5]), episodes,
+              to_string(xc.gait_kind), to_string(xc.label), xc.label_after_delay ? " after the delay" : "", static_cast<long>(replans[4]), static_cast<long>(replans[5]), episodes,
               expert_replan.c_str(), xc.label_smoothing, xc.gait.tracking_bandwidth, std_dev, noise_rho);
   if (n_modes == 7)
     std::printf("(policy %s, mixed with the labels by %.2f: mse(mean, label) %.4f per step; the expert took up its plan"

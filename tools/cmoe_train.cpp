@@ -43,7 +43,9 @@
 // alone, and --expert-replan and --expert-lift-wait have nothing to act on).
 // --expert-label targets labels with the gait's joint targets, their feed-forward and
 // --expert-label-bandwidth W of feedback on them through the PD, instead of the gait's
-// computed torque (torque, the default; GaitExpertConfig::label, sim/gait_expert.hpp). Not in the
+// computed torque (torque, the default; GaitExpertConfig::label, sim/gait_expert.hpp);
+// shooting with the held target whose step ends where the gait's does, and --expert-label-delay
+// 1 works any label out after the task's action delay. Not in the
 // paper: the harness's own shortcut to walking on 2 cores (docs/results.md). --commands
 // forward draws only the hard commands (straight ahead, 0.3-1 m/s), which the gait's walk
 // ahead matches. --disturbances off trains without the random forces on the base and the
@@ -130,7 +132,8 @@ int usage() {
                "         [--commands mixed|forward] [--expert-mix environments|actions] [--expert-iterations K]\n"
                "         [--expert-replan continue|restart] [--expert-lift-wait F] [--disturbances on|off]\n"
                "         [--start-pose randomised|nominal]\n"
-               "         [--expert-kind scripted|reactive] [--expert-label torque|targets] [--expert-label-bandwidth W]\n"
+               "         [--expert-kind scripted|reactive] [--expert-label torque|targets|shooting] [--expert-label-bandwidth W]\n"
+               "         [--expert-label-delay 0|1]\n"
                "         [--harness NAME=VALUE]... [--expert-gait NAME=VALUE]... [--expert-observed executed|policy]\n"
                "         [--expert-smoothing S] [--imitation-replay N] [--imitation-replay-steps K]\n"
                "         [--init-model MODEL] [--critic-warmup K] [--set-std X]\n");
@@ -382,6 +385,7 @@ int main(int argc, char** argv) {
   ec.expert_config.gait_kind = gait_kind;
   ec.expert_config.label = expert_labels.label;
   ec.expert_config.label_bandwidth = expert_labels.label_bandwidth;
+  ec.expert_config.label_after_delay = expert_labels.label_after_delay;
   ec.expert_config.gait = expert_gait;
   ec.expert_config.label_smoothing = expert_labels.label_smoothing;
   if (cmoe::Status s = cmoe::validate(ec.expert_config); !s) {  // (with or without --imitation)
@@ -445,7 +449,8 @@ int main(int argc, char** argv) {
                {"imitation_hold", imitation_hold}, {"expert_share", expert_share},
                {"expert_mix", expert_mix}, {"expert_iterations", expert_iterations},
                {"expert_replan", expert_replan}, {"expert_kind", expert_kind}, {"expert_label", cmoe::to_string(expert_labels.label)},
-               {"expert_label_bandwidth", expert_labels.label_bandwidth}, {"expert_lift_wait", expert_gait.lift_wait}, {"expert_gait", gait_overrides},
+               {"expert_label_bandwidth", expert_labels.label_bandwidth},
+               {"expert_label_after_delay", expert_labels.label_after_delay}, {"expert_lift_wait", expert_gait.lift_wait}, {"expert_gait", gait_overrides},
                {"expert_observed", cmoe::to_string(observed)}, {"expert_label_smoothing", expert_labels.label_smoothing},
                {"imitation_replay", pc.imitation_replay}, {"imitation_replay_steps", pc.imitation_replay_steps},
                {"init_model", init_model}, {"critic_warmup", critic_warmup}, {"set_std", std::isnan(set_std) ? nlohmann::json() : nlohmann::json(set_std)},

@@ -5,8 +5,9 @@
 # run picks up where it stopped.
 #
 #   bash tools/dagger.sh [--build DIR] [--out DIR] [--rounds K] [--from MODEL] [--recipe flat|rough]
-#                        [--seed S] [--expert-gait NAME=VALUE]... [--expert-label torque|targets]
-#                        [--expert-label-bandwidth W] [--contrastive W] [--print] [--toy]
+#                        [--seed S] [--expert-gait NAME=VALUE]... [--expert-label torque|targets|shooting]
+#                        [--expert-label-bandwidth W] [--expert-label-delay 0|1] [--contrastive W]
+#                        [--print] [--toy]
 #
 # --rounds K: 0 (the clone) to 8; 7, the default, made the shipped policy (round 8 did no
 # better: docs/results.md).
@@ -14,8 +15,8 @@
 # the same name). The chain starts from swing_floor=0, the expert of the shipped policy's labels
 # (the reactive gait's default is now 0.02); --expert-gait swing_floor=0.02 runs it with the
 # floor (docs/results.md, "DAgger with the swing floor in the expert").
-# --expert-label and --expert-label-bandwidth choose the expert's labels in every dump
-# (cmoe_reward_probe's flags of the same names; torque labels by default): `cmoe_benchmark
+# --expert-label, --expert-label-bandwidth and --expert-label-delay choose the expert's labels
+# in every dump (cmoe_reward_probe's flags of the same names; torque labels by default): `cmoe_benchmark
 # --controller expert` with the same flags measures what they do as actions.
 # --contrastive W adds W times CMoE's contrastive loss to every fit (tools/fit_policy.py; the
 # CMoE update's weight is 1; CMoE models only): the shipped policy was fitted without it.
@@ -59,7 +60,7 @@ while [ $# -gt 0 ]; do
     --rounds) rounds=$2; shift 2 ;;
     --from) from=$2; shift 2 ;;
     --expert-gait) gait+=(--expert-gait "$2"); shift 2 ;;
-    --expert-label|--expert-label-bandwidth) labels+=("$1" "$2"); shift 2 ;;
+    --expert-label|--expert-label-bandwidth|--expert-label-delay) labels+=("$1" "$2"); shift 2 ;;
     --contrastive) fit_flags=(--contrastive "$2"); shift 2 ;;
     --recipe) recipe=$2; shift 2 ;;
     --seed) seed=$2; shift 2 ;;

@@ -42,13 +42,16 @@ inline bool parse_gait_override(const char* option, const std::string& kv, cmoe:
 }
 
 /// The gait expert's label options at argv[i] (advancing i past the value): --expert-label
-/// torque|targets, --expert-label-bandwidth W and --expert-smoothing S, into `c`'s label,
-/// label_bandwidth and label_smoothing. True when taken; `bad` is set (with a message on stderr
+/// torque|targets|shooting, --expert-label-bandwidth W, --expert-smoothing S and
+/// --expert-label-delay 0|1, into `c`'s label, label_bandwidth, label_smoothing and
+/// label_after_delay. True when taken; `bad` is set (with a message on stderr
 /// naming the option) when the value is missing, not a label kind or not a number. The ranges
 /// are validate(GaitExpertConfig)'s.
 inline bool parse_expert_label_option(int argc, char** argv, int& i, cmoe::GaitExpertConfig& c, bool& bad) {
   const std::string a = argv[i];
-  if (a != "--expert-label" && a != "--expert-label-bandwidth" && a != "--expert-smoothing") return false;
+  if (a != "--expert-label" && a != "--expert-label-bandwidth" && a != "--expert-smoothing" &&
+      a != "--expert-label-delay")
+    return false;
   if (i + 1 >= argc) {
     std::fprintf(stderr, "%s: needs a value\n", a.c_str());
     bad = true;
@@ -57,9 +60,18 @@ inline bool parse_expert_label_option(int argc, char** argv, int& i, cmoe::GaitE
   const char* v = argv[++i];
   if (a == "--expert-label") {
     if (!cmoe::expert_label_from_string(v, c.label)) {
-      std::fprintf(stderr, "--expert-label: torque or targets, not '%s'\n", v);
+      std::fprintf(stderr, "--expert-label: torque, targets or shooting, not '%s'\n", v);
       bad = true;
     }
+    return true;
+  }
+  if (a == "--expert-label-delay") {
+    const std::string b = v;
+    if (b != "0" && b != "1") {
+      std::fprintf(stderr, "--expert-label-delay: 0 or 1, not '%s'\n", v);
+      bad = true;
+    }
+    c.label_after_delay = b == "1";
     return true;
   }
   double x = 0;

@@ -23,7 +23,8 @@
 /// closed loop can carry that into a robot's outcome. A controller whose columns do not depend
 /// on the batch (the zero action, the scripted gait) gives the same report on any thread
 /// count. `run_benchmark_scripted` runs the scripted gait (sim/scripted_gait.hpp) instead, at
-/// the physics rate, and `run_benchmark_expert` a gait expert's labels as the actions.
+/// the physics rate, `run_benchmark_expert` a gait expert's labels as the actions, and
+/// `run_benchmark_handover` a controller first and the expert's labels from a given time.
 ///
 /// A `BenchmarkObserver` sees every robot after every policy step (position, time, which
 /// thread's controller acted for it and in which column): with `model_controller`'s gate
@@ -97,6 +98,9 @@ struct TerrainRunOptions {
   std::string name;
   GaitKind gait_kind = GaitKind::Scripted;  ///< with `gait`: which gait runs it
   const GaitExpertConfig* expert = nullptr;  ///< the gait expert's labels as the actions (run_benchmark_expert)
+  /// With `expert` and a controller: the controller drives this long, the expert following,
+  /// and its labels from then on (run_benchmark_handover). 0: the expert from the start.
+  double handover_seconds = 0;
 };
 
 // one robot's feet, read before every physics step: its footfalls, and how far forward its
@@ -166,7 +170,10 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
   auto work = [&](Index thread, Index lo, Index hi) {
     const Index B = hi - lo;
     if (B <= 0) return;
-    BatchController ctl = gait || expert ? BatchController() : controller_for(thread);
+    // (a handover: the controller first, then the expert's labels)
+    const Index handover_steps =
+        expert && controller_for ? static_cast<Index>(std::lround(opt.handover_seconds / robot.policy_dt())) : 0;
+    BatchController ctl = gait || (expert && handover_steps == 0) ? BatchController() : controller_for(thread);
     std::vector<WalkingGait> gaits;
     std::vector<std::conditional_t<can_label, GaitExpert<A>, char>> experts;
     std::vector<A> sims;
@@ -209,7 +216,8 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
     Vector<double> a(n_act);
     const Index steps = static_cast<Index>(std::lround(c.seconds / robot.policy_dt()));
     for (Index s = 0; s < steps; ++s) {
-      if (!gait && !expert) {
+      const bool policy_acts = !gait && (!expert || s < handover_steps);
+      if (policy_acts) {
         for (Index i = 0; i < B; ++i) {
           tasks[static_cast<std::size_t>(i)].actor_observation(o);
           obs.col(i) = o;
@@ -236,11 +244,11 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
           }
         }
         if constexpr (can_label) {
-          if (expert) {
+          if (expert && !policy_acts) {
             // the label at the policy step's start, executed as a policy's action; the expert
             // follows every physics step
             GaitExpert<A>& x = experts[k];
-            x.label(sims[k], robot, a, &tasks[k].state().action);
+            x.label(sims[k], robot, a, &tasks[k].state().action, tasks[k].action_delay());
             out = tasks[k].step_with_commands(
                 sims[k], a,
                 [&x, &ft](const A& h, JointCommand&) {
@@ -250,10 +258,26 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
                 rngs[k]);
           }
         }
-        if (!gait && !expert) {
+        if (policy_acts) {
           for (Index j = 0; j < n_act; ++j) a(j) = actions.rows() == n_act ? static_cast<double>(actions(j, i)) : 0.0;
-          // (the PD command as the action gives it: the feet are only read)
-          out = tasks[k].step_with_commands(sims[k], a, [&ft](const A& h, JointCommand&) { ft.observe(h); }, rngs[k]);
+          // (the PD command as the action gives it: the feet are only read, and an expert that
+          // takes over later follows)
+          if constexpr (can_label) {
+            if (expert) {
+              GaitExpert<A>& x = experts[k];
+              out = tasks[k].step_with_commands(
+                  sims[k], a,
+                  [&x, &ft](const A& h, JointCommand&) {
+                    ft.observe(h);
+                    x.observe(h);
+                  },
+                  rngs[k]);
+            } else {
+              out = tasks[k].step_with_commands(sims[k], a, [&ft](const A& h, JointCommand&) { ft.observe(h); }, rngs[k]);
+            }
+          } else {
+            out = tasks[k].step_with_commands(sims[k], a, [&ft](const A& h, JointCommand&) { ft.observe(h); }, rngs[k]);
+          }
         }
         progress[g] = tasks[k].progress();
         walked[g] = tasks[k].episode_time();
@@ -367,6 +391,33 @@ inline Result<BenchmarkReport> run_benchmark_expert(const BenchmarkConfig& c, co
     opt.expert = &expert;
     rep.terrains.push_back(detail::run_terrain<KinematicHarness>(c, hc.robot, detail::harness_maker(hc), c.terrains[i],
                                                                  static_cast<Index>(i), {}, opt));
+  }
+  return rep;
+}
+
+/// A controller's robots handed over to the gait expert: `controller_for(thread)`'s controller
+/// drives each robot for `handover_seconds`, the expert following every physics step, and the
+/// expert's labels are the actions from then on (run_benchmark_expert's, from the states the
+/// controller left). It asks whether the expert's labels go on from a policy's states, which
+/// imitation by DAgger takes for granted. A robot that ended before the handover ends there.
+inline Result<BenchmarkReport> run_benchmark_handover(const BenchmarkConfig& c,
+                                                      const std::function<BatchController(Index)>& controller_for,
+                                                      const GaitExpertConfig& expert, double handover_seconds,
+                                                      const HarnessConfig& hc = {}) {
+  if (Status s = validate(c); !s) return s.error();
+  if (Status s = validate(hc); !s) return s.error();
+  if (Status s = validate(expert); !s) return s.error();
+  if (!controller_for) return make_error(ErrorCode::InvalidArgument, "run_benchmark_handover", "a controller", "empty");
+  if (!(handover_seconds >= 0 && handover_seconds <= c.seconds))
+    return make_error(ErrorCode::OutOfRange, "handover_seconds", "in [0, the episode's seconds]", std::to_string(handover_seconds));
+  BenchmarkReport rep;
+  rep.config = c;
+  for (std::size_t i = 0; i < c.terrains.size(); ++i) {
+    detail::TerrainRunOptions opt;
+    opt.expert = &expert;
+    opt.handover_seconds = handover_seconds;
+    rep.terrains.push_back(detail::run_terrain<KinematicHarness>(c, hc.robot, detail::harness_maker(hc), c.terrains[i],
+                                                                 static_cast<Index>(i), controller_for, opt));
   }
   return rep;
 }

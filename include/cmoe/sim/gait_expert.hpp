@@ -49,6 +49,30 @@
 /// --expert-label targets`, docs/results.md): with w = 0 the reactive gait's targets do not walk
 /// at the nominal gains; from w = 20 rad/s the labels walk as the torque labels do.
 ///
+/// `label = ExpertLabel::Shooting` chooses the held target by what it does rather than by what
+/// the gait commands. The look-ahead above ends at the gait's joint positions q^g and rates
+/// qd^g after the step; the label is the held action a whose own step, run on a copy of the
+/// simulator through the nominal PD, ends closest to them:
+///
+///     a = argmin |q(a) - q^g|^2 + T^2 |qd(a) - qd^g|^2,   T = policy step / 2
+///
+/// (T turns a rate error into the position error it makes over half the next step), found by
+/// Gauss-Newton from the torque label with a finite-difference Jacobian (one step of each
+/// joint's target nudged), `shooting_iterations` times, each iteration kept only where it
+/// lowers the cost. The torque label matches the gait's mean torque along the gait's path,
+/// which a held target does not follow; this one matches where the step ends. It costs
+/// (1 + 13 x iterations) look-aheads of a policy step per label.
+///
+/// `label_after_delay` works any of these labels out from where the task's action delay
+/// leaves the robot. With a delay of d physics steps (LocomotionTask::action_delay()) the
+/// previous action's targets hold for the first d steps of a policy step, and the new action
+/// holds from there to d steps into the next one: the look-ahead then starts from a copy of
+/// the simulator run d steps with the previous action held (the gait following, as observe()
+/// would), and spans the `decimation` steps the label is held for. Measured as actions
+/// (`cmoe_benchmark --controller expert`, docs/results.md): with the task's delay of 0-3
+/// steps, the shooting labels after the delay climb stairs more than twice as often as the
+/// torque labels.
+///
 /// The labels jump from one policy step to the next: the computed torque corrects the legs
 /// towards the gait's plan at `tracking_bandwidth`, and the plan is not in a policy's
 /// observation. On the flat runway the default labels' variance is 0.47 (action units), of
@@ -78,13 +102,16 @@
 namespace cmoe {
 
 /// What a label asks the joints for (see the file comment): the torque the gait commands, or
-/// the joint targets it tracks, with its feed-forward.
-enum class ExpertLabel { Torque, Targets };
+/// the joint targets it tracks, with its feed-forward, or the held target whose step ends where
+/// the gait's does.
+enum class ExpertLabel { Torque, Targets, Shooting };
 
-inline const char* to_string(ExpertLabel l) { return l == ExpertLabel::Torque ? "torque" : "targets"; }
+inline const char* to_string(ExpertLabel l) {
+  return l == ExpertLabel::Torque ? "torque" : l == ExpertLabel::Targets ? "targets" : "shooting";
+}
 
 inline bool expert_label_from_string(const std::string& s, ExpertLabel& out) noexcept {
-  for (ExpertLabel l : {ExpertLabel::Torque, ExpertLabel::Targets}) {
+  for (ExpertLabel l : {ExpertLabel::Torque, ExpertLabel::Targets, ExpertLabel::Shooting}) {
     if (s == to_string(l)) {
       out = l;
       return true;
@@ -121,9 +148,14 @@ struct GaitExpertConfig {
   GaitKind gait_kind = GaitKind::Scripted;
   /// The label: the held target whose PD torque averages the gait's torques (Torque), or the
   /// gait's own joint targets, rates and feed-forward through the PD (Targets; see the file
-  /// comment).
+  /// comment), or the held target whose step ends nearest the gait's (Shooting).
   ExpertLabel label = ExpertLabel::Torque;
   double label_bandwidth = 0.0;  ///< Targets: w, the label's own feedback on the targets, on top of the PD's (rad/s)
+  Index shooting_iterations = 2;  ///< Shooting: Gauss-Newton iterations, in [1, 10]
+  /// Any label: worked out from the state the task's action delay leads to (the previous
+  /// action held for the delay's physics steps), where this label takes over, rather than
+  /// from the policy step's start (see the file comment).
+  bool label_after_delay = false;
 };
 
 inline Status validate(const GaitExpertConfig& c) {
@@ -136,6 +168,8 @@ inline Status validate(const GaitExpertConfig& c) {
     return make_error(ErrorCode::OutOfRange, "label_smoothing", "in [0, 0.95]", std::to_string(c.label_smoothing));
   if (!(c.label_bandwidth >= 0 && c.label_bandwidth <= 200))
     return make_error(ErrorCode::OutOfRange, "label_bandwidth", "in [0, 200] rad/s", std::to_string(c.label_bandwidth));
+  if (!(c.shooting_iterations >= 1 && c.shooting_iterations <= 10))
+    return make_error(ErrorCode::OutOfRange, "shooting_iterations", "in [1, 10]", std::to_string(c.shooting_iterations));
   return {};
 }
 
@@ -189,13 +223,36 @@ class GaitExpert {
   /// is the action executed at the previous policy step (12: the task's RobotState::action),
   /// taken within the action clip, towards which `label_smoothing` moves the label (a
   /// non-finite entry leaves its joint's label); without it, or with label_smoothing 0, the
-  /// label is the gait's alone.
+  /// label is the gait's alone. `delay` is the task's action delay (physics steps for which
+  /// `previous` still holds, LocomotionTask::action_delay()); with `label_after_delay` the
+  /// label is worked out from the state after them (see the file comment), otherwise it is
+  /// not used.
   void label(const Sim& sim, const RobotDescription& robot, VectorRef<double> action,
-             const Vector<double>* previous = nullptr) {
+             const Vector<double>* previous = nullptr, Index delay = 0) {
     CMOE_ASSERT(action.size() == 12 && robot.n_joints() == 12, "GaitExpert::label: 12 joints");
-    look_sim_ = sim;
-    look_gait_ = gait_;
+    CMOE_ASSERT(delay >= 0, "GaitExpert::label: a delay of no physics steps or more");
     if (scratch_.size() != 12) scratch_ = JointCommand::zeros(12);
+    look_gait_ = gait_;
+    const Sim* from = &sim;
+    if (c_.label_after_delay && previous != nullptr && delay > 0) {
+      // the previous action's part of the step is already committed: run it, the gait
+      // following, and label from where it ends
+      CMOE_ASSERT(previous->size() == 12, "GaitExpert::label: 12 previous actions");
+      Eigen::Matrix<double, 12, 1> p;
+      for (Index i = 0; i < 12; ++i) {
+        const double v = (*previous)(i);
+        p(i) = std::isfinite(v) ? std::clamp(v, -robot.action_clip, robot.action_clip) : 0.0;
+      }
+      set_held(robot, p);
+      start_sim_ = sim;
+      for (Index k = 0; k < std::min(delay, robot.decimation); ++k) {
+        look_gait_.command(start_sim_, scratch_);
+        start_sim_.set_joint_command(held_);
+        start_sim_.step();
+      }
+      from = &start_sim_;
+    }
+    look_sim_ = *from;
     action.setZero();
     for (Index k = 0; k < robot.decimation; ++k) {
       look_gait_.command(look_sim_, scratch_);
@@ -233,6 +290,7 @@ class GaitExpert {
       action(i) = std::isfinite(action(i)) ? std::clamp(action(i) * k, -robot.action_clip, robot.action_clip)
                                            : 0.0;  // (a state the gait cannot answer)
     }
+    if (c_.label == ExpertLabel::Shooting) shoot(*from, robot, action);
     const double s = c_.label_smoothing;
     if (previous != nullptr && s > 0) {
       CMOE_ASSERT(previous->size() == 12, "GaitExpert::label: 12 previous actions");
@@ -243,18 +301,102 @@ class GaitExpert {
     }
   }
 
+  /// The shooting label's cost (see the file comment) of holding `action` from the
+  /// simulator's state for one policy step, against the end of the gait's last look-ahead
+  /// (label() with ExpertLabel::Shooting sets it). For tests and diagnostics.
+  double shooting_cost(const Sim& sim, const RobotDescription& robot, const Eigen::Matrix<double, 12, 1>& action) {
+    Eigen::Matrix<double, 24, 1> r;
+    held_step(sim, robot, action, r);
+    return r.squaredNorm();
+  }
+
   /// The scripted gait as it follows the simulator (GaitKind::Scripted).
   const ScriptedGait& gait() const noexcept { return gait_.scripted(); }
   /// The teacher of either kind.
   const WalkingGait& teacher() const noexcept { return gait_; }
 
  private:
+  // one policy step from `sim` with `a` held through the nominal PD; r = the end state's
+  // distance from the gait's (q_goal_, qd_goal_), rates weighted by half a policy step
+  // held_ = the nominal PD command of action `a`, as the task gives it
+  void set_held(const RobotDescription& robot, const Eigen::Matrix<double, 12, 1>& a) {
+    if (held_.size() != 12) held_ = JointCommand::zeros(12);
+    for (Index i = 0; i < 12; ++i) {
+      const JointSpec& j = robot.joints[static_cast<std::size_t>(i)];
+      held_.q(i) = j.default_position + robot.action_scale * a(i);
+      held_.qd(i) = 0;
+      held_.kp(i) = j.kp;
+      held_.kd(i) = j.kd;
+      held_.tau_ff(i) = 0;
+    }
+  }
+
+  void held_step(const Sim& sim, const RobotDescription& robot, const Eigen::Matrix<double, 12, 1>& a,
+                 Eigen::Matrix<double, 24, 1>& r) {
+    set_held(robot, a);
+    look_sim_ = sim;
+    for (Index k = 0; k < robot.decimation; ++k) {
+      look_sim_.set_joint_command(held_);
+      look_sim_.step();
+    }
+    look_sim_.joint_positions(q_);
+    look_sim_.joint_velocities(qd_);
+    const double T = 0.5 * robot.policy_dt();
+    r.template head<12>() = q_ - q_goal_;
+    r.template tail<12>() = T * (qd_ - qd_goal_);
+    for (Index i = 0; i < 24; ++i)
+      if (!std::isfinite(r(i))) r(i) = 1e3;  // (a held target the simulator cannot follow)
+  }
+
+  // Gauss-Newton on the held action from `action` (the torque label) towards the end of the
+  // gait's look-ahead, which look_sim_ holds on entry
+  void shoot(const Sim& sim, const RobotDescription& robot, VectorRef<double> action) {
+    look_sim_.joint_positions(q_goal_);
+    look_sim_.joint_velocities(qd_goal_);
+    if (!q_goal_.allFinite() || !qd_goal_.allFinite()) return;  // (the torque label stands)
+    const double clip = robot.action_clip;
+    constexpr double h = 1e-3;  // the nudge (action units; 0.25 mrad at the G1's scale)
+    Eigen::Matrix<double, 12, 1> a = action, trial;
+    Eigen::Matrix<double, 24, 1> r, rj;
+    Eigen::Matrix<double, 24, 12> J;
+    held_step(sim, robot, a, r);
+    double cost = r.squaredNorm();
+    for (Index it = 0; it < c_.shooting_iterations; ++it) {
+      for (Index j = 0; j < 12; ++j) {
+        trial = a;
+        // nudged inwards at the clip, so that the nudge moves the target
+        const double step = a(j) + h <= clip ? h : -h;
+        trial(j) += step;
+        held_step(sim, robot, trial, rj);
+        J.col(j) = (rj - r) / step;
+      }
+      // Levenberg's damping, small against the Jacobian's scale (a joint whose target moves
+      // nothing in the step keeps near its label)
+      Eigen::Matrix<double, 12, 12> A = J.transpose() * J;
+      const double mu = 1e-3 * (A.trace() / 12) + 1e-12;
+      A.diagonal().array() += mu;
+      Eigen::Matrix<double, 12, 1> delta = A.ldlt().solve(-J.transpose() * r);
+      if (!delta.allFinite()) break;
+      // within a trust region of one action unit per joint (a quarter radian at the G1's scale)
+      const double m = delta.cwiseAbs().maxCoeff();
+      if (m > 1.0) delta /= m;
+      trial = (a + delta).cwiseMax(-clip).cwiseMin(clip);
+      held_step(sim, robot, trial, rj);
+      const double c = rj.squaredNorm();
+      if (!(c < cost)) break;
+      a = trial;
+      r = rj;
+      cost = c;
+    }
+    action = a;
+  }
+
   GaitExpertConfig c_;
   WalkingGait gait_, look_gait_;
   Index replans_ = 0, restarts_ = 0;
-  Sim look_sim_;
-  JointCommand scratch_;
-  Eigen::Matrix<double, 12, 1> q_, qd_, acc_;
+  Sim look_sim_, start_sim_;
+  JointCommand scratch_, held_;
+  Eigen::Matrix<double, 12, 1> q_, qd_, acc_, q_goal_, qd_goal_;
 };
 
 }  // namespace cmoe

@@ -223,6 +223,9 @@ class LocomotionTask {
   const RobotDescription& robot() const noexcept { return r_; }
   const ObservationLayout& layout() const noexcept { return layout_; }
   const RobotState& state() const noexcept { return st_; }
+  /// The episode's action delay: the physics steps of each policy step for which the previous
+  /// action's targets still hold.
+  Index action_delay() const noexcept { return delay_; }
   /// This episode's PD gain factors (kp, kd): 1 without randomisation.
   Eigen::Vector2d gain_scales() const noexcept { return {kp_scale_, kd_scale_}; }
   const RewardBreakdown& last_reward() const noexcept { return reward_; }

@@ -155,7 +155,7 @@ class SimVecEnv final : public VecEnv<S> {
         Vector<double>& a = action_scratch_[static_cast<std::size_t>(t)];
         for (Index e = lo; e < hi; ++e) {
           const std::size_t k = static_cast<std::size_t>(e);
-          experts_[k].label(adapters_[k], robot_, a, &tasks_[k].state().action);
+          experts_[k].label(adapters_[k], robot_, a, &tasks_[k].state().action, tasks_[k].action_delay());
           out.col(e) = a.cast<S>();
         }
       });
