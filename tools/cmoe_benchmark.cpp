@@ -19,9 +19,10 @@
 //                  [--tilt-limit RAD] [--action-delay N] [--no-noise] [--randomization]
 //                  [--harness NAME=VALUE]... [--gait NAME=VALUE]... [--json FILE]
 //                  [--expert-label torque|targets|shooting] [--expert-label-bandwidth W] [--expert-smoothing S]
-//                  [--expert-label-delay 0|1] [--handover-to-expert S]
+//                  [--expert-label-delay 0|1] [--handover-to-expert S | --handover-to-gait S]
 // (--handover-to-expert S: MODEL drives each robot for S seconds, then the expert's labels,
 // with --gait's and the label options, from the states it left: cmoe::run_benchmark_handover;
+// --handover-to-gait S: then the reactive gait itself, at the physics rate, on the same settings;
 // --harness: a HarnessConfig parameter, cmoe::set_harness_parameter's names; --gait: a
 // ScriptedGaitConfig parameter of the scripted controllers, cmoe::set_gait_parameter's names;
 // for sweeps; --action-delay N: the task's action delay drawn per robot in [0, N] physics
@@ -54,7 +55,7 @@ int usage() {
                "         [--tilt-limit RAD] [--action-delay N] [--no-noise] [--randomization]\n"
                "         [--harness NAME=VALUE]... [--gait NAME=VALUE]... [--json FILE]\n"
                "         [--expert-label torque|targets|shooting] [--expert-label-bandwidth W] [--expert-smoothing S]\n"
-               "         [--expert-label-delay 0|1] [--handover-to-expert S]\n");
+               "         [--expert-label-delay 0|1] [--handover-to-expert S | --handover-to-gait S]\n");
   return 2;
 }
 
@@ -68,7 +69,8 @@ int main(int argc, char** argv) {
   std::vector<std::string> gait_kvs;  // applied once the controller is known
   cmoe::GaitExpertConfig xc;          // --controller expert: its label options
   bool label_options = false;
-  double handover = -1;  // --handover-to-expert S
+  double handover = -1;  // --handover-to-expert S, --handover-to-gait S
+  bool to_gait = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     bool bad = false;
@@ -80,11 +82,12 @@ int main(int argc, char** argv) {
       label_options = true;
     }
     else if (a == "--controller" && i + 1 < argc) controller = argv[++i];
-    else if (a == "--handover-to-expert" && i + 1 < argc) {
+    else if ((a == "--handover-to-expert" || a == "--handover-to-gait") && i + 1 < argc) {
       if (!cmoe_tools::parse_number(argv[++i], handover) || !(handover >= 0)) {
-        std::fprintf(stderr, "--handover-to-expert: seconds >= 0, not '%s'\n", argv[i]);
+        std::fprintf(stderr, "%s: seconds >= 0, not '%s'\n", a.c_str(), argv[i]);
         return 2;
       }
+      to_gait = a == "--handover-to-gait";
     }
     else if (a == "--sim" && i + 1 < argc) sim = argv[++i];
     else if (a == "--json" && i + 1 < argc) json_path = argv[++i];
@@ -142,19 +145,24 @@ int main(int argc, char** argv) {
   }
   const bool handing = handover >= 0;
   if (handing && model_path.empty()) {
-    std::fprintf(stderr, "--handover-to-expert: hands a MODEL's robots over, not a --controller's\n");
+    std::fprintf(stderr, "--handover-to-expert, --handover-to-gait: hand a MODEL's robots over, not a --controller's\n");
     return 2;
   }
   if (handing) {
     char buf[64];
-    std::snprintf(buf, sizeof buf, ", then the reactive gait's labels from %g s", handover);
+    std::snprintf(buf, sizeof buf, ", then the reactive gait%s from %g s", to_gait ? "" : "'s labels", handover);
     who += buf;
   }
-  // (a handover's expert is --controller expert's, with its gait and label options)
-  const bool expert = controller == "expert" || handing;
-  const bool scripted = controller == "scripted" || controller == "aware" || controller == "reactive" || expert;
-  const cmoe::GaitKind kind = controller == "reactive" || expert ? cmoe::GaitKind::Reactive : cmoe::GaitKind::Scripted;
-  cmoe::ScriptedGaitConfig gait = controller == "aware" || expert ? cmoe::terrain_aware_gait() : cmoe::ScriptedGaitConfig{};
+  // (a handover's expert is --controller expert's, with its gait and label options; its gait
+  // is --controller reactive's with the terrain-aware settings)
+  const bool expert = controller == "expert" || (handing && !to_gait);
+  if (handing && to_gait && label_options) {
+    std::fprintf(stderr, "--handover-to-gait: the gait has no labels (--handover-to-expert)\n");
+    return 2;
+  }
+  const bool scripted = controller == "scripted" || controller == "aware" || controller == "reactive" || expert || handing;
+  const cmoe::GaitKind kind = controller == "reactive" || expert || handing ? cmoe::GaitKind::Reactive : cmoe::GaitKind::Scripted;
+  cmoe::ScriptedGaitConfig gait = controller == "aware" || expert || handing ? cmoe::terrain_aware_gait() : cmoe::ScriptedGaitConfig{};
   if (!gait_kvs.empty() && !scripted) {
     std::fprintf(stderr, "--gait: only for --controller scripted, aware, reactive or expert, or --handover-to-expert\n");
     return 2;
@@ -200,6 +208,10 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "--sim: unknown simulator '%s' (harness, mujoco, both)\n", sim.c_str());
     return 2;
   }
+  if (handing && sim != "harness") {
+    std::fprintf(stderr, "--handover-to-expert, --handover-to-gait: the harness only\n");
+    return 2;
+  }
   if (expert && sim != "harness") {
     std::fprintf(stderr, "--controller expert: the harness only (its look-ahead runs on a copy of the simulator)\n");
     return 2;
@@ -221,7 +233,9 @@ int main(int argc, char** argv) {
   cmoe::Result<cmoe::BenchmarkReport> report = cmoe::make_error(cmoe::ErrorCode::InvalidArgument, "sim", "a run", "none");
   if (sim != "mujoco") {
     const auto t0 = std::chrono::steady_clock::now();
-    if (handing) {
+    if (handing && to_gait) {
+      report = cmoe::run_benchmark_handover(c, make, gait, kind, handover, hc);
+    } else if (handing) {
       report = cmoe::run_benchmark_handover(c, make, xc, handover, hc);
     } else if (expert) {
       report = cmoe::run_benchmark_expert(c, xc, hc);

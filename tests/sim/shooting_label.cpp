@@ -4,7 +4,7 @@
 // (the gait in command, the action held through the nominal PD), its Gauss-Newton against
 // the cost's finite-difference gradient (a stationary point, far below the torque label's
 // gradient), and label_after_delay against the previous action held for the delay by hand;
-// and the benchmark's handover from a controller to the expert.
+// and the benchmark's handover from a controller to the expert or the gait.
 
 #include "cmoe/sim/benchmark.hpp"
 #include "cmoe/sim/gait_expert.hpp"
@@ -251,7 +251,7 @@ TEST_CASE("the task reports its episode's action delay, and the benchmark's expe
   CHECK(std::string(to_string(l)) == "shooting");
 }
 
-TEST_CASE("a controller's robots handed over to the expert: its labels from the states the controller left") {
+TEST_CASE("a controller's robots handed over to the expert (its labels) or the gait, from the states the controller left") {
   BenchmarkConfig c;
   c.robots = 4;
   c.seconds = 8;
@@ -287,6 +287,26 @@ TEST_CASE("a controller's robots handed over to the expert: its labels from the 
   int differ = 0;
   for (std::size_t r = 0; r < 4; ++r) differ += later.value().terrains.at(0).episodes.at(r).progress != e.at(r).progress;
   CHECK(differ > 0);
+  // handed over to the gait itself at the physics rate: at the start its own run, never the
+  // controller's, after 2 s of standing it walks on
+  ScriptedGaitConfig g;
+  g.speed = 0.5;
+  const auto gait = run_benchmark_scripted(c, g, {}, GaitKind::Reactive);
+  const auto g_start = run_benchmark_handover(c, zero, g, GaitKind::Reactive, 0.0);
+  const auto g_never = run_benchmark_handover(c, zero, g, GaitKind::Reactive, c.seconds);
+  const auto g_later = run_benchmark_handover(c, zero, g, GaitKind::Reactive, 2.0);
+  REQUIRE(gait.ok());
+  REQUIRE(g_start.ok());
+  REQUIRE(g_never.ok());
+  REQUIRE(g_later.ok());
+  for (std::size_t r = 0; r < 4; ++r) {
+    CHECK(g_start.value().terrains.at(0).episodes.at(r).progress == gait.value().terrains.at(0).episodes.at(r).progress);
+    CHECK(g_never.value().terrains.at(0).episodes.at(r).progress == s.at(r).progress);
+  }
+  MESSAGE("the zero action for 2 s, then the reactive gait: " << g_later.value().terrains.at(0).mean_distance << " m (from the start "
+                                                              << gait.value().terrains.at(0).mean_distance << " m)");
+  CHECK(g_later.value().terrains.at(0).mean_distance > 1.0);
+  CHECK_FALSE(run_benchmark_handover(c, zero, g, GaitKind::Reactive, c.seconds + 1).ok());
   // out of range
   CHECK_FALSE(run_benchmark_handover(c, zero, xc, -1.0).ok());
   CHECK_FALSE(run_benchmark_handover(c, zero, xc, c.seconds + 1).ok());

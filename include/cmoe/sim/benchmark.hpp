@@ -98,8 +98,9 @@ struct TerrainRunOptions {
   std::string name;
   GaitKind gait_kind = GaitKind::Scripted;  ///< with `gait`: which gait runs it
   const GaitExpertConfig* expert = nullptr;  ///< the gait expert's labels as the actions (run_benchmark_expert)
-  /// With `expert` and a controller: the controller drives this long, the expert following,
-  /// and its labels from then on (run_benchmark_handover). 0: the expert from the start.
+  /// With `expert` (or `gait`) and a controller: the controller drives this long, the expert
+  /// following, and its labels from then on (or the gait, started at the handover from the
+  /// state the controller left; run_benchmark_handover). 0: the expert or gait from the start.
   double handover_seconds = 0;
 };
 
@@ -170,10 +171,10 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
   auto work = [&](Index thread, Index lo, Index hi) {
     const Index B = hi - lo;
     if (B <= 0) return;
-    // (a handover: the controller first, then the expert's labels)
+    // (a handover: the controller first, then the expert's labels or the gait)
     const Index handover_steps =
-        expert && controller_for ? static_cast<Index>(std::lround(opt.handover_seconds / robot.policy_dt())) : 0;
-    BatchController ctl = gait || (expert && handover_steps == 0) ? BatchController() : controller_for(thread);
+        (expert || gait) && controller_for ? static_cast<Index>(std::lround(opt.handover_seconds / robot.policy_dt())) : 0;
+    BatchController ctl = (gait || expert) && handover_steps == 0 ? BatchController() : controller_for(thread);
     std::vector<WalkingGait> gaits;
     std::vector<std::conditional_t<can_label, GaitExpert<A>, char>> experts;
     std::vector<A> sims;
@@ -216,7 +217,7 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
     Vector<double> a(n_act);
     const Index steps = static_cast<Index>(std::lround(c.seconds / robot.policy_dt()));
     for (Index s = 0; s < steps; ++s) {
-      const bool policy_acts = !gait && (!expert || s < handover_steps);
+      const bool policy_acts = (!gait && !expert) || s < handover_steps;
       if (policy_acts) {
         for (Index i = 0; i < B; ++i) {
           tasks[static_cast<std::size_t>(i)].actor_observation(o);
@@ -231,9 +232,10 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
         StepOutcome out;
         FeetTracker& ft = feet[g];
         if constexpr (is_gait_model_v<A>) {
-          if (gait) {
+          if (gait && !policy_acts) {
             a.setZero();
             WalkingGait& sg = gaits[k];
+            if (s == handover_steps && s > 0) sg.reset(sims[k]);  // (taking over)
             out = tasks[k].step_with_commands(
                 sims[k], a,
                 [&sg, &ft](const A& h, JointCommand& cmd) {
@@ -415,6 +417,32 @@ inline Result<BenchmarkReport> run_benchmark_handover(const BenchmarkConfig& c,
   for (std::size_t i = 0; i < c.terrains.size(); ++i) {
     detail::TerrainRunOptions opt;
     opt.expert = &expert;
+    opt.handover_seconds = handover_seconds;
+    rep.terrains.push_back(detail::run_terrain<KinematicHarness>(c, hc.robot, detail::harness_maker(hc), c.terrains[i],
+                                                                 static_cast<Index>(i), controller_for, opt));
+  }
+  return rep;
+}
+
+/// The same handed over to a gait at the physics rate (run_benchmark_scripted's), started at
+/// the handover from the state the controller left: do the gait's own commands go on from a
+/// policy's states where its labels do not?
+inline Result<BenchmarkReport> run_benchmark_handover(const BenchmarkConfig& c,
+                                                      const std::function<BatchController(Index)>& controller_for,
+                                                      const ScriptedGaitConfig& gait, GaitKind kind, double handover_seconds,
+                                                      const HarnessConfig& hc = {}) {
+  if (Status s = validate(c); !s) return s.error();
+  if (Status s = validate(hc); !s) return s.error();
+  if (Status s = validate(gait); !s) return s.error();
+  if (!controller_for) return make_error(ErrorCode::InvalidArgument, "run_benchmark_handover", "a controller", "empty");
+  if (!(handover_seconds >= 0 && handover_seconds <= c.seconds))
+    return make_error(ErrorCode::OutOfRange, "handover_seconds", "in [0, the episode's seconds]", std::to_string(handover_seconds));
+  BenchmarkReport rep;
+  rep.config = c;
+  for (std::size_t i = 0; i < c.terrains.size(); ++i) {
+    detail::TerrainRunOptions opt;
+    opt.gait = &gait;
+    opt.gait_kind = kind;
     opt.handover_seconds = handover_seconds;
     rep.terrains.push_back(detail::run_terrain<KinematicHarness>(c, hc.robot, detail::harness_maker(hc), c.terrains[i],
                                                                  static_cast<Index>(i), controller_for, opt));
