@@ -245,13 +245,13 @@ stairs_up ")
            COMMAND cmoe_benchmark --controller zero --terrains lava)
   set_tests_properties(tool_cmoe_benchmark_bad_terrain PROPERTIES WILL_FAIL TRUE)
   # a model's robots handed over to the expert's labels (with the expert's gait option), in the
-  # heading and the JSON, or to the gait itself (which takes no label options); a built-in
-  # controller, negative seconds and MuJoCo are refused
+  # heading and the JSON, or to the gait itself (which takes no label options); a gait as the
+  # first controller, negative seconds and MuJoCo are refused
   add_test(NAME tool_cmoe_benchmark_handover
            COMMAND cmoe_benchmark ${PROJECT_SOURCE_DIR}/models/cmoe_small_harness.cmoe --handover-to-expert 0.5
                    --gait reactive_aware=1 --robots 2 --seconds 1 --terrains flat --json ${CMOE_TEST_TMP_DIR}/benchmark_handover.json)
   set_tests_properties(tool_cmoe_benchmark_handover PROPERTIES FIXTURES_SETUP handover_json PASS_REGULAR_EXPRESSION
-                       "cmoe_small_harness.cmoe, then the reactive gait's labels from 0.5 s in the kinematic harness[^\n]*gait reactive_aware=1, labels torque ")
+                       "cmoe_small_harness.cmoe, then the reactive gait's labels from 0.5 s in the kinematic harness[^\n]*gait reactive_aware=1, labels torque .*# handed over at 0.5 s[^\n]*\nflat +[0-9]+ up, +[0-9]+ fell, +[0-9]+ passed")
   add_test(NAME tool_cmoe_benchmark_handover_json
            COMMAND ${CMAKE_COMMAND} -E cat ${CMOE_TEST_TMP_DIR}/benchmark_handover.json)
   set_tests_properties(tool_cmoe_benchmark_handover_json PROPERTIES FIXTURES_REQUIRED handover_json
@@ -266,7 +266,7 @@ stairs_up ")
                    --expert-label shooting --robots 2 --seconds 1 --terrains flat)
   set_tests_properties(tool_cmoe_benchmark_handover_gait_no_labels PROPERTIES WILL_FAIL TRUE)
   add_test(NAME tool_cmoe_benchmark_handover_needs_model
-           COMMAND cmoe_benchmark --controller zero --handover-to-expert 1 --robots 2 --seconds 1 --terrains flat)
+           COMMAND cmoe_benchmark --controller reactive --handover-to-expert 1 --robots 2 --seconds 1 --terrains flat)
   set_tests_properties(tool_cmoe_benchmark_handover_needs_model PROPERTIES WILL_FAIL TRUE)
   add_test(NAME tool_cmoe_benchmark_handover_bad
            COMMAND cmoe_benchmark ${PROJECT_SOURCE_DIR}/models/cmoe_small_harness.cmoe --handover-to-expert -1

@@ -20,7 +20,7 @@
 //                  [--harness NAME=VALUE]... [--gait NAME=VALUE]... [--json FILE]
 //                  [--expert-label torque|targets|shooting] [--expert-label-bandwidth W] [--expert-smoothing S]
 //                  [--expert-label-delay 0|1] [--handover-to-expert S | --handover-to-gait S]
-// (--handover-to-expert S: MODEL drives each robot for S seconds, then the expert's labels,
+// (--handover-to-expert S: MODEL (or --controller zero) drives each robot for S seconds, then the expert's labels,
 // with --gait's and the label options, from the states it left: cmoe::run_benchmark_handover;
 // --handover-to-gait S: then the reactive gait itself, at the physics rate, on the same settings;
 // --harness: a HarnessConfig parameter, cmoe::set_harness_parameter's names; --gait: a
@@ -144,8 +144,8 @@ int main(int argc, char** argv) {
     return 2;
   }
   const bool handing = handover >= 0;
-  if (handing && model_path.empty()) {
-    std::fprintf(stderr, "--handover-to-expert, --handover-to-gait: hand a MODEL's robots over, not a --controller's\n");
+  if (handing && !make) {
+    std::fprintf(stderr, "--handover-to-expert, --handover-to-gait: hand a MODEL's robots over, or the zero action's\n");
     return 2;
   }
   if (handing) {
@@ -248,6 +248,22 @@ int main(int argc, char** argv) {
     }
     header("the kinematic harness", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     std::fputs(cmoe::io::benchmark_table(report.value()).c_str(), stdout);
+    if (handing) {
+      // the robots the handover reached (those that ended before it are the model's), and what
+      // became of them: the success rule counts the model's seconds too
+      std::printf("# handed over at %g s: robots still up at the handover, and of them how many fell after it and how many passed\n",
+                  handover);
+      for (const cmoe::TerrainResult& t : report.value().terrains) {
+        long up = 0, fell = 0, passed = 0;
+        for (const cmoe::EpisodeRecord& e : t.episodes) {
+          if (!(e.seconds > handover + 1e-9)) continue;
+          ++up;
+          fell += e.end != cmoe::EpisodeEnd::TimeOut || e.left_runway ? 1 : 0;
+          passed += e.success ? 1 : 0;
+        }
+        std::printf("%-12s %4ld up, %4ld fell, %4ld passed\n", t.name.c_str(), up, fell, passed);
+      }
+    }
   }
 #if defined(CMOE_TOOLS_HAVE_MUJOCO)
   if (sim != "harness") {
