@@ -13,6 +13,7 @@
 #include "cmoe/sim/kinematic_harness.hpp"
 #include "cmoe/sim/locomotion_task.hpp"
 #include "cmoe/sim/vec_env.hpp"
+#include "../support/flat_episode.hpp"
 #include "../support/quiet_task.hpp"
 
 #include <doctest/doctest.h>
@@ -26,18 +27,7 @@ using namespace cmoe;
 
 namespace {
 
-struct Episode {
-  KinematicHarness sim;
-  LocomotionTask<KinematicHarness> task{test::quiet_task_config(), g1_description()};
-  Rng rng{4};
-  Episode() {
-    REQUIRE(task.bind(sim).ok());
-    EpisodeSpec sp;
-    sp.x = 1.0;
-    sp.y = 1.5;
-    task.reset(sim, sp, rng);
-  }
-};
+using Episode = test::FlatEpisode;
 
 // `steps` policy steps driven by `act(sim, action)`, the expert observing: the forward distance
 double drive(Episode& e, GaitExpert<KinematicHarness>& x, int steps, bool labels) {

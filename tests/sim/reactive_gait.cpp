@@ -17,6 +17,7 @@
 #include "cmoe/sim/locomotion_task.hpp"
 #include "cmoe/sim/reactive_gait.hpp"
 #include "cmoe/terrain/generators.hpp"
+#include "../support/flat_episode.hpp"
 #include "../support/quiet_task.hpp"
 
 #include <doctest/doctest.h>
@@ -200,14 +201,10 @@ TEST_CASE("the reactive expert's labels walk the task and depend on the state al
   xc.gait_kind = GaitKind::Reactive;
   xc.gait.speed = 0.5;
   REQUIRE(validate(xc).ok());
-  KinematicHarness sim;
-  LocomotionTask<KinematicHarness> task{test::quiet_task_config(), robot};
-  REQUIRE(task.bind(sim).ok());
-  Rng rng(4);
-  EpisodeSpec sp;
-  sp.x = 1.0;
-  sp.y = 1.5;
-  task.reset(sim, sp, rng);
+  test::FlatEpisode e;
+  KinematicHarness& sim = e.sim;
+  LocomotionTask<KinematicHarness>& task = e.task;
+  Rng& rng = e.rng;
   GaitExpert<KinematicHarness> follows(xc), fresh(xc);
   follows.reset(sim);
   fresh.reset(sim);

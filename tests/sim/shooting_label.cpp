@@ -11,6 +11,7 @@
 #include "cmoe/sim/kinematic_harness.hpp"
 #include "cmoe/sim/locomotion_task.hpp"
 #include "cmoe/sim/reactive_gait.hpp"
+#include "../support/flat_episode.hpp"
 #include "../support/quiet_task.hpp"
 
 #include <doctest/doctest.h>
@@ -83,14 +84,10 @@ double cost_by_hand(const KinematicHarness& sim, const WalkingGait& gait, const 
 
 TEST_CASE("shooting labels: the held action whose step ends nearest the gait's, a stationary point of that cost") {
   const RobotDescription robot = g1_description();
-  KinematicHarness sim;
-  LocomotionTask<KinematicHarness> task{test::quiet_task_config(), robot};
-  REQUIRE(task.bind(sim).ok());
-  Rng rng(4);
-  EpisodeSpec sp;
-  sp.x = 1.0;
-  sp.y = 1.5;
-  task.reset(sim, sp, rng);
+  test::FlatEpisode e;
+  KinematicHarness& sim = e.sim;
+  LocomotionTask<KinematicHarness>& task = e.task;
+  Rng& rng = e.rng;
   GaitExpert<KinematicHarness> shooting(reactive_expert(ExpertLabel::Shooting));
   shooting.reset(sim);
   const double x0 = sim.base_pose().position.x();
@@ -147,14 +144,10 @@ TEST_CASE("shooting labels: the held action whose step ends nearest the gait's, 
 
 TEST_CASE("label_after_delay: the label is worked out where the previous action's delayed part leaves the robot") {
   const RobotDescription robot = g1_description();
-  KinematicHarness sim;
-  LocomotionTask<KinematicHarness> task{test::quiet_task_config(), robot};
-  REQUIRE(task.bind(sim).ok());
-  Rng rng(4);
-  EpisodeSpec sp;
-  sp.x = 1.0;
-  sp.y = 1.5;
-  task.reset(sim, sp, rng);
+  test::FlatEpisode e;
+  KinematicHarness& sim = e.sim;
+  LocomotionTask<KinematicHarness>& task = e.task;
+  Rng& rng = e.rng;
   for (const ExpertLabel kind : {ExpertLabel::Torque, ExpertLabel::Shooting}) {
     CAPTURE(to_string(kind));
     GaitExpertConfig plain = reactive_expert(kind), delayed = plain;

@@ -245,41 +245,25 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
                 rngs[k]);
           }
         }
+        // before every physics step: the feet read, and the expert, where there is one, following
+        // (whoever drives)
+        auto follow = [&](const A& h, JointCommand&) {
+          ft.observe(h);
+          if constexpr (can_label) {
+            if (expert) experts[k].observe(h);
+          }
+        };
         if constexpr (can_label) {
           if (expert && !policy_acts) {
-            // the label at the policy step's start, executed as a policy's action; the expert
-            // follows every physics step
-            GaitExpert<A>& x = experts[k];
-            x.label(sims[k], robot, a, &tasks[k].state().action, tasks[k].action_delay());
-            out = tasks[k].step_with_commands(
-                sims[k], a,
-                [&x, &ft](const A& h, JointCommand&) {
-                  ft.observe(h);
-                  x.observe(h);
-                },
-                rngs[k]);
+            // the label at the policy step's start, executed as a policy's action
+            experts[k].label(sims[k], robot, a, &tasks[k].state().action, tasks[k].action_delay());
+            out = tasks[k].step_with_commands(sims[k], a, follow, rngs[k]);
           }
         }
         if (policy_acts) {
           for (Index j = 0; j < n_act; ++j) a(j) = actions.rows() == n_act ? static_cast<double>(actions(j, i)) : 0.0;
-          // (the PD command as the action gives it: the feet are only read, and an expert that
-          // takes over later follows)
-          if constexpr (can_label) {
-            if (expert) {
-              GaitExpert<A>& x = experts[k];
-              out = tasks[k].step_with_commands(
-                  sims[k], a,
-                  [&x, &ft](const A& h, JointCommand&) {
-                    ft.observe(h);
-                    x.observe(h);
-                  },
-                  rngs[k]);
-            } else {
-              out = tasks[k].step_with_commands(sims[k], a, [&ft](const A& h, JointCommand&) { ft.observe(h); }, rngs[k]);
-            }
-          } else {
-            out = tasks[k].step_with_commands(sims[k], a, [&ft](const A& h, JointCommand&) { ft.observe(h); }, rngs[k]);
-          }
+          // (the PD command as the action gives it)
+          out = tasks[k].step_with_commands(sims[k], a, follow, rngs[k]);
         }
         progress[g] = tasks[k].progress();
         walked[g] = tasks[k].episode_time();
@@ -397,6 +381,25 @@ inline Result<BenchmarkReport> run_benchmark_expert(const BenchmarkConfig& c, co
   return rep;
 }
 
+namespace detail {
+// the handover's runs (run_benchmark_handover): `opt` names the expert or the gait
+inline Result<BenchmarkReport> run_handover(const BenchmarkConfig& c, const std::function<BatchController(Index)>& controller_for,
+                                            TerrainRunOptions opt, double handover_seconds, const HarnessConfig& hc) {
+  if (Status s = validate(c); !s) return s.error();
+  if (Status s = validate(hc); !s) return s.error();
+  if (!controller_for) return make_error(ErrorCode::InvalidArgument, "run_benchmark_handover", "a controller", "empty");
+  if (!(handover_seconds >= 0 && handover_seconds <= c.seconds))
+    return make_error(ErrorCode::OutOfRange, "handover_seconds", "in [0, the episode's seconds]", std::to_string(handover_seconds));
+  opt.handover_seconds = handover_seconds;
+  BenchmarkReport rep;
+  rep.config = c;
+  for (std::size_t i = 0; i < c.terrains.size(); ++i)
+    rep.terrains.push_back(
+        run_terrain<KinematicHarness>(c, hc.robot, harness_maker(hc), c.terrains[i], static_cast<Index>(i), controller_for, opt));
+  return rep;
+}
+}  // namespace detail
+
 /// A controller's robots handed over to the gait expert: `controller_for(thread)`'s controller
 /// drives each robot for `handover_seconds`, the expert following every physics step, and the
 /// expert's labels are the actions from then on (run_benchmark_expert's, from the states the
@@ -406,48 +409,24 @@ inline Result<BenchmarkReport> run_benchmark_handover(const BenchmarkConfig& c,
                                                       const std::function<BatchController(Index)>& controller_for,
                                                       const GaitExpertConfig& expert, double handover_seconds,
                                                       const HarnessConfig& hc = {}) {
-  if (Status s = validate(c); !s) return s.error();
-  if (Status s = validate(hc); !s) return s.error();
   if (Status s = validate(expert); !s) return s.error();
-  if (!controller_for) return make_error(ErrorCode::InvalidArgument, "run_benchmark_handover", "a controller", "empty");
-  if (!(handover_seconds >= 0 && handover_seconds <= c.seconds))
-    return make_error(ErrorCode::OutOfRange, "handover_seconds", "in [0, the episode's seconds]", std::to_string(handover_seconds));
-  BenchmarkReport rep;
-  rep.config = c;
-  for (std::size_t i = 0; i < c.terrains.size(); ++i) {
-    detail::TerrainRunOptions opt;
-    opt.expert = &expert;
-    opt.handover_seconds = handover_seconds;
-    rep.terrains.push_back(detail::run_terrain<KinematicHarness>(c, hc.robot, detail::harness_maker(hc), c.terrains[i],
-                                                                 static_cast<Index>(i), controller_for, opt));
-  }
-  return rep;
+  detail::TerrainRunOptions opt;
+  opt.expert = &expert;
+  return detail::run_handover(c, controller_for, opt, handover_seconds, hc);
 }
 
 /// The same handed over to a gait at the physics rate (run_benchmark_scripted's), started at
 /// the handover from the state the controller left: do the gait's own commands go on from a
-/// policy's states where its labels do not?
+/// policy's states?
 inline Result<BenchmarkReport> run_benchmark_handover(const BenchmarkConfig& c,
                                                       const std::function<BatchController(Index)>& controller_for,
                                                       const ScriptedGaitConfig& gait, GaitKind kind, double handover_seconds,
                                                       const HarnessConfig& hc = {}) {
-  if (Status s = validate(c); !s) return s.error();
-  if (Status s = validate(hc); !s) return s.error();
   if (Status s = validate(gait); !s) return s.error();
-  if (!controller_for) return make_error(ErrorCode::InvalidArgument, "run_benchmark_handover", "a controller", "empty");
-  if (!(handover_seconds >= 0 && handover_seconds <= c.seconds))
-    return make_error(ErrorCode::OutOfRange, "handover_seconds", "in [0, the episode's seconds]", std::to_string(handover_seconds));
-  BenchmarkReport rep;
-  rep.config = c;
-  for (std::size_t i = 0; i < c.terrains.size(); ++i) {
-    detail::TerrainRunOptions opt;
-    opt.gait = &gait;
-    opt.gait_kind = kind;
-    opt.handover_seconds = handover_seconds;
-    rep.terrains.push_back(detail::run_terrain<KinematicHarness>(c, hc.robot, detail::harness_maker(hc), c.terrains[i],
-                                                                 static_cast<Index>(i), controller_for, opt));
-  }
-  return rep;
+  detail::TerrainRunOptions opt;
+  opt.gait = &gait;
+  opt.gait_kind = kind;
+  return detail::run_handover(c, controller_for, opt, handover_seconds, hc);
 }
 
 /// Runs the benchmark; `controller_for(thread)` builds each thread's controller; `observe`, when
