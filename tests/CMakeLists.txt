@@ -251,11 +251,11 @@ stairs_up ")
            COMMAND cmoe_benchmark ${PROJECT_SOURCE_DIR}/models/cmoe_small_harness.cmoe --handover-to-expert 0.5
                    --gait reactive_aware=1 --robots 2 --seconds 1 --terrains flat --json ${CMOE_TEST_TMP_DIR}/benchmark_handover.json)
   set_tests_properties(tool_cmoe_benchmark_handover PROPERTIES FIXTURES_SETUP handover_json PASS_REGULAR_EXPRESSION
-                       "cmoe_small_harness.cmoe, then the reactive gait's labels from 0.5 s in the kinematic harness[^\n]*gait reactive_aware=1, labels torque .*# handed over at 0.5 s[^\n]*\nflat +[0-9]+ up, +[0-9]+ fell, +[0-9]+ passed")
+                       "cmoe_small_harness.cmoe, then the reactive gait's labels from 0.5 s in the kinematic harness[^\n]*gait reactive_aware=1, labels torque .*# handed over at 0.5 s[^\n]*\n#[^\n]*tilted[^\n]*\nflat +[0-9]+ up, +[0-9]+ fell, +[0-9]+ passed; tilted +[0-9]+, of them fell +[0-9]+")
   add_test(NAME tool_cmoe_benchmark_handover_json
            COMMAND ${CMAKE_COMMAND} -E cat ${CMOE_TEST_TMP_DIR}/benchmark_handover.json)
   set_tests_properties(tool_cmoe_benchmark_handover_json PROPERTIES FIXTURES_REQUIRED handover_json
-                       PASS_REGULAR_EXPRESSION "\"handover_seconds\": 0.5")
+                       PASS_REGULAR_EXPRESSION "\"handover_seconds\": 0.5.*\"handover_tilt\": \\[")
   add_test(NAME tool_cmoe_benchmark_handover_gait
            COMMAND cmoe_benchmark ${PROJECT_SOURCE_DIR}/models/cmoe_small_harness.cmoe --handover-to-gait 0.5
                    --gait reactive_aware=1 --robots 2 --seconds 1 --terrains flat)

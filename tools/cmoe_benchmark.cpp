@@ -23,6 +23,9 @@
 // (--handover-to-expert S: MODEL (or --controller zero) drives each robot for S seconds, then the expert's labels,
 // with --gait's and the label options, from the states it left: cmoe::run_benchmark_handover;
 // --handover-to-gait S: then the reactive gait itself, at the physics rate, on the same settings;
+// after the table, per terrain, the robots still up at the handover, how many of them fell and
+// passed, and how many were tilted by more than 0.2 rad then, already falling (a standing robot's
+// pelvis is pitched by 0.06-0.15 rad), and of them fell;
 // --harness: a HarnessConfig parameter, cmoe::set_harness_parameter's names; --gait: a
 // ScriptedGaitConfig parameter of the scripted controllers, cmoe::set_gait_parameter's names;
 // for sweeps; --action-delay N: the task's action delay drawn per robot in [0, N] physics
@@ -45,6 +48,9 @@
 #include <vector>
 
 namespace {
+
+// a robot tilted by more than this at a handover is counted as already falling (rad)
+constexpr double kTilted = 0.2;
 
 int usage() {
   std::fprintf(stderr,
@@ -251,17 +257,23 @@ int main(int argc, char** argv) {
     if (handing) {
       // the robots the handover reached (those that ended before it are the model's), and what
       // became of them: the success rule counts the model's seconds too
-      std::printf("# handed over at %g s: robots still up at the handover, and of them how many fell after it and how many passed\n",
-                  handover);
+      std::printf("# handed over at %g s: robots still up at the handover, and of them how many fell after it and how many passed;\n"
+                  "# of those up, the ones tilted by more than %g rad at the handover (already falling), and how many of them fell\n",
+                  handover, kTilted);
       for (const cmoe::TerrainResult& t : report.value().terrains) {
-        long up = 0, fell = 0, passed = 0;
+        long up = 0, fell = 0, passed = 0, tilted = 0, tilted_fell = 0;
         for (const cmoe::EpisodeRecord& e : t.episodes) {
           if (!(e.seconds > handover + 1e-9)) continue;
+          const bool fall = e.end != cmoe::EpisodeEnd::TimeOut || e.left_runway;
+          const bool tilt = e.handover_tilt > kTilted;
           ++up;
-          fell += e.end != cmoe::EpisodeEnd::TimeOut || e.left_runway ? 1 : 0;
+          fell += fall ? 1 : 0;
           passed += e.success ? 1 : 0;
+          tilted += tilt ? 1 : 0;
+          tilted_fell += tilt && fall ? 1 : 0;
         }
-        std::printf("%-12s %4ld up, %4ld fell, %4ld passed\n", t.name.c_str(), up, fell, passed);
+        std::printf("%-12s %4ld up, %4ld fell, %4ld passed; tilted %4ld, of them fell %4ld\n", t.name.c_str(), up, fell, passed,
+                    tilted, tilted_fell);
       }
     }
   }

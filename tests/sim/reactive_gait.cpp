@@ -8,7 +8,8 @@
 // support it pulls back a pelvis pushed beyond the wait's end; and it steps off from a pelvis
 // leaning out over its feet; after a late lift it starts the pelvis from rest; and with
 // swing_floor it does not put the swing foot down short on a slope's crest; with reactive_aware it
-// climbs stairs, its command still a function of the state.
+// climbs stairs, its command still a function of the state; and with step_extension it steps onto
+// a tread where the most level foothold within max_step straddles the riser.
 
 #include "cmoe/core/rng.hpp"
 #include "cmoe/sim/benchmark.hpp"
@@ -543,4 +544,88 @@ TEST_CASE("with reactive_aware the reactive gait climbs stairs, and its command 
   c.reactive_aware = true;
   c.max_step = 0.6;  // (its foothold search's range is checked as the scripted aware gait's)
   CHECK_FALSE(validate(c).ok());
+}
+
+TEST_CASE("with step_extension the reactive gait steps onto a tread rather than across its riser") {
+  // a stairs-up runway at difficulty 0.3 (risers of about 0.10 m, treads of 0.30 m), the
+  // benchmark's gait, the robot standing with its feet `before` m short of the first riser's
+  // edge. From 0.26 m no level foothold lies within max_step (0.32 m) of the stance foot: the
+  // tread is a little too far, the floor before the riser too near; the most level foothold in
+  // range straddles the riser, the toes on the tread's edge, and from there the next step up
+  // tips the robot back. A few centimetres more reach put the foot on the tread.
+  Rng trng(1);
+  const auto field = std::make_shared<Heightfield>(make_runway(TerrainType::StairsUp, 0.3, trng).field);
+  KinematicHarness probe;
+  REQUIRE(probe.set_terrain(field).ok());
+  const double y = 1.5;
+  double edge = 0;  // where the ground first rises past half a riser (the riser is about 0.10 m)
+  for (double x = 1.0; x < 4.0 && edge == 0; x += 0.005)
+    if (probe.terrain_height(x, y) > probe.terrain_height(1.0, y) + 0.05) edge = x;
+  REQUIRE(edge > 1.5);
+  struct Start {
+    double first_x = 0, heel = 0, toe = 0, rise = 0;
+  };
+  auto start = [&](double extension, double before) {
+    ScriptedGaitConfig c;
+    c.speed = 0.7;
+    c.swing_speed = 3.0;
+    c.reactive_aware = true;
+    c.step_extension = extension;
+    REQUIRE(validate(c).ok());
+    KinematicHarness h;
+    REQUIRE(h.set_terrain(field).ok());
+    ResetSpec rs;
+    rs.x = 1.0;
+    rs.y = y;
+    h.reset(rs);
+    rs.x += edge - before - h.foot(0).position.x();  // (the feet side by side, `before` short of the edge)
+    h.reset(rs);
+    const double z0 = h.base_pose().position.z();
+    ReactiveGait g(c);
+    g.reset(h);
+    std::array<bool, 2> was{{true, true}};
+    Start out;
+    bool first = true;
+    walk_reactive(h, g, 8.0, [&](const KinematicHarness& s) {
+      for (int k = 0; k < 2; ++k) {
+        const FootContact f = s.foot(k);
+        if (f.contact && !was[static_cast<std::size_t>(k)] && first) {
+          first = false;
+          // the ground under the sole's heel and under its toes (the sole reaches 0.05 m behind
+          // the foot frame and 0.12 m ahead of it)
+          out.first_x = f.position.x();
+          out.heel = s.terrain_height(f.position.x() - 0.04, f.position.y());
+          out.toe = s.terrain_height(f.position.x() + 0.11, f.position.y());
+        }
+        was[static_cast<std::size_t>(k)] = f.contact;
+      }
+    });
+    out.rise = h.base_pose().position.z() - z0;
+    return out;
+  };
+  const double floor = probe.terrain_height(1.0, y), tread = probe.terrain_height(edge + 0.15, y);
+  const Start a = start(0.0, 0.26), b = start(0.06, 0.26);
+  MESSAGE("riser edge at x " << edge << " (floor " << floor << ", tread " << tread << "), feet 0.26 m before it: without "
+                             << "step_extension the first footfall at x " << a.first_x << " (ground under heel " << a.heel
+                             << ", toes " << a.toe << "), rising " << a.rise << " m in 8 s; with 0.06 at x " << b.first_x
+                             << " (" << b.heel << ", " << b.toe << "), rising " << b.rise << " m");
+  CHECK(a.heel < floor + 0.02);  // across the riser
+  CHECK(a.toe > tread - 0.02);
+  CHECK(b.heel > tread - 0.02);  // on the tread
+  CHECK(b.toe > tread - 0.02);
+  CHECK(b.first_x - (edge - 0.26) <= 0.32 + 0.06 + 0.05);
+  CHECK(b.rise > 0.35);  // (up four risers or more)
+  // where a level foothold lies in range, step_extension changes nothing
+  const Start c = start(0.0, 0.40), d = start(0.06, 0.40);
+  CHECK(c.first_x == d.first_x);
+  CHECK(c.rise == d.rise);
+
+  ScriptedGaitConfig bad;
+  bad.step_extension = -0.01;
+  CHECK_FALSE(validate(bad).ok());
+  bad.step_extension = 0.2;
+  CHECK_FALSE(validate(bad).ok());
+  CHECK(set_gait_parameter(bad, "step_extension", 0.06).ok());
+  CHECK(bad.step_extension == 0.06);
+  CHECK(validate(bad).ok());
 }

@@ -280,6 +280,32 @@ TEST_CASE("a controller's robots handed over to the expert (its labels) or the g
   int differ = 0;
   for (std::size_t r = 0; r < 4; ++r) differ += later.value().terrains.at(0).episodes.at(r).progress != e.at(r).progress;
   CHECK(differ > 0);
+  // the tilt at the handover: none where there was no handover (at the start, or never), that
+  // of a standing robot after 2 s of the zero action (the default pose holds the pelvis pitched
+  // by 0.06-0.15 rad), and a leaning robot's after a second of its hips bent
+  for (std::size_t r = 0; r < 4; ++r) {
+    CHECK(at_start.value().terrains.at(0).episodes.at(r).handover_tilt == -1);
+    CHECK(never.value().terrains.at(0).episodes.at(r).handover_tilt == -1);
+    const double t = later.value().terrains.at(0).episodes.at(r).handover_tilt;
+    CHECK(t >= 0);
+    CHECK(t < 0.2);
+  }
+  const auto bend = [](Index) {
+    return [](const Matrix<float>& obs, Matrix<float>& actions) {
+      actions.setZero(12, obs.cols());
+      actions.row(0).setConstant(-2.0f);  // (the left hip's pitch, 0.5 rad at the action scale of 0.25)
+      actions.row(6).setConstant(-2.0f);  // (the right's)
+    };
+  };
+  BenchmarkConfig c1 = c;
+  c1.seconds = 2;
+  const auto leaning = run_benchmark_handover(c1, bend, xc, 1.0);
+  REQUIRE(leaning.ok());
+  for (std::size_t r = 0; r < 4; ++r) {
+    const double t = leaning.value().terrains.at(0).episodes.at(r).handover_tilt;
+    MESSAGE("robot " << r << " after 1 s of the hips bent: tilt " << t << " at the handover");
+    CHECK(t > 0.3);
+  }
   // handed over to the gait itself at the physics rate: at the start its own run, never the
   // controller's, after 2 s of standing it walks on
   ScriptedGaitConfig g;

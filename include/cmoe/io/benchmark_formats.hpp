@@ -15,7 +15,8 @@
 ///                               "slid": [...]}}, ...]}
 ///
 /// ("episodes": every robot's, in robot order, as columns; robot r walked runway variant
-/// r mod runway_variants.)
+/// r mod runway_variants. A handover's report, run_benchmark_handover, adds "handover_tilt":
+/// each robot's tilt when the expert or the gait took over, -1 for one that had ended before.)
 
 #include "cmoe/io/document.hpp"
 #include "cmoe/sim/benchmark_report.hpp"
@@ -52,8 +53,11 @@ inline Json benchmark_report_json(const BenchmarkReport& r) {
     Json ends = Json::object();
     for (int e = 1; e < 5; ++e) ends[cmoe::to_string(static_cast<EpisodeEnd>(e))] = t.ends[static_cast<std::size_t>(e)];
     Json success = Json::array(), progress = Json::array(), seconds = Json::array(), end = Json::array(), left = Json::array(),
-         footfalls = Json::array(), slid = Json::array();
+         footfalls = Json::array(), slid = Json::array(), tilt = Json::array();
+    bool handover = false;
     for (const EpisodeRecord& e : t.episodes) {
+      tilt.push_back(e.handover_tilt);
+      handover = handover || e.handover_tilt >= 0;
       success.push_back(e.success);
       progress.push_back(e.progress);
       seconds.push_back(e.seconds);
@@ -62,6 +66,9 @@ inline Json benchmark_report_json(const BenchmarkReport& r) {
       footfalls.push_back(e.footfalls);
       slid.push_back(e.slid);
     }
+    Json episodes{{"success", success}, {"progress", progress}, {"seconds", seconds}, {"end", end},
+                  {"left_runway", left}, {"footfalls", footfalls}, {"slid", slid}};
+    if (handover) episodes["handover_tilt"] = tilt;  // (a handover's: -1 for a robot that had ended before it)
     terrains.push_back(Json{{"terrain", t.name.empty() ? std::string(cmoe::to_string(t.terrain)) : t.name},
                             {"robots", t.robots},
                             {"successes", t.successes},
@@ -74,8 +81,7 @@ inline Json benchmark_report_json(const BenchmarkReport& r) {
                             {"mean_slid", t.mean_slid},
                             {"ends", ends},
                             {"left_runway", t.left_runway},
-                            {"episodes", Json{{"success", success}, {"progress", progress}, {"seconds", seconds}, {"end", end},
-                                              {"left_runway", left}, {"footfalls", footfalls}, {"slid", slid}}}});
+                            {"episodes", episodes}});
   }
   return Json{{"config", benchmark_config_json(r.config)}, {"terrains", terrains}};
 }

@@ -34,10 +34,12 @@
 /// The configuration and the report's types are in sim/benchmark_report.hpp, for code that
 /// only reads or writes reports.
 
+#include "cmoe/core/angle.hpp"
 #include "cmoe/core/rng.hpp"
 #include "cmoe/core/status.hpp"
 #include "cmoe/core/types.hpp"
 #include "cmoe/policy/actor_critic.hpp"
+#include "cmoe/robot/robot_state.hpp"
 #include "cmoe/sim/benchmark_report.hpp"
 #include "cmoe/sim/gait_expert.hpp"
 #include "cmoe/sim/kinematic_harness.hpp"
@@ -46,9 +48,9 @@
 #include "cmoe/sim/scripted_gait.hpp"
 #include "cmoe/terrain/generators.hpp"
 
-#include <algorithm>   // max, min
+#include <algorithm>   // clamp, max, min
 #include <array>       // array
-#include <cmath>       // sqrt, abs
+#include <cmath>       // abs, asin, sqrt
 #include <functional>  // function
 #include <memory>      // shared_ptr
 #include <string>      // string
@@ -167,6 +169,7 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
   const Index N = c.robots, T = std::min(c.threads, N);
   std::vector<double> progress(static_cast<std::size_t>(N), 0.0), walked(static_cast<std::size_t>(N), 0.0);
   std::vector<int> end(static_cast<std::size_t>(N), 0), left(static_cast<std::size_t>(N), 0);
+  std::vector<double> handover_tilt(static_cast<std::size_t>(N), -1.0);
   std::vector<FeetTracker> feet(static_cast<std::size_t>(N));
   auto work = [&](Index thread, Index lo, Index hi) {
     const Index B = hi - lo;
@@ -229,6 +232,11 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
       for (Index i = 0; i < B; ++i) {
         const std::size_t k = static_cast<std::size_t>(i), g = static_cast<std::size_t>(lo + i);
         if (!alive[k]) continue;
+        if (s == handover_steps && s > 0 && !policy_acts) {  // (the state the controller left)
+          const Eigen::Vector3d pg = projected_gravity_wxyz(sims[k].base_pose().quat_wxyz);
+          const double pitch = std::asin(std::clamp(pg.x(), -1.0, 1.0)), roll = std::asin(std::clamp(-pg.y(), -1.0, 1.0));
+          handover_tilt[g] = pg.z() > 0 ? kPi : std::max(std::abs(pitch), std::abs(roll));
+        }
         StepOutcome out;
         FeetTracker& ft = feet[g];
         if constexpr (is_gait_model_v<A>) {
@@ -312,6 +320,7 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
     e.seconds = walked[g];
     e.footfalls = feet[g].footfalls;
     e.slid = 0.5 * feet[g].slid;
+    e.handover_tilt = handover_tilt[g];
     footfalls += static_cast<double>(e.footfalls);
     slid += e.slid;
     res.successes += ok ? 1 : 0;

@@ -94,6 +94,10 @@ struct EpisodeRecord {
   /// slides little; one whose feet slide (the harness lets a foot on the ground follow its
   /// leg where the two legs disagree) can make progress with few footfalls.
   double slid = 0;
+  /// A handover's (run_benchmark_handover): the base's tilt when the expert or the gait took
+  /// over, the larger of |roll| and |pitch| (rad), as the task's tilt limit reads them; -1 where
+  /// there was no handover or the episode had ended before it.
+  double handover_tilt = -1;
 };
 
 /// The result on one terrain.

@@ -39,7 +39,9 @@
 /// state alone:
 ///   - the foothold is the nearest to the nominal step whose sole rests on level ground
 ///     (`min_step`-`max_step` from the stance foot, `level_tolerance`: the scripted gait's
-///     search), moved on by kEdgeClear where an edge lies just behind the sole;
+///     search; with `step_extension`, where none in that range is level, the nearest level one
+///     up to that much further on), moved on by kEdgeClear where an edge lies just behind the
+///     sole;
 ///   - the swing rises over the highest ground between the foot and its foothold, moves over
 ///     only once half the clearance above the ground just ahead (kAhead), and stays above that
 ///     ground until it is over the foothold; on a step to another level (more than kRiser) the
@@ -72,7 +74,7 @@ CMOE_EIGEN_INCLUDE_END
 
 #include <algorithm>  // clamp, max, min
 #include <array>      // array
-#include <cmath>      // abs, cos, isfinite, sin, sqrt
+#include <cmath>      // abs, cos, floor, isfinite, sin, sqrt
 #include <string>     // string
 
 namespace cmoe {
@@ -80,7 +82,8 @@ namespace cmoe {
 /// The reactive gait (see the file comment). It reads the same configuration as the scripted
 /// gait and uses speed, step_length, step_width, base_height, leg_reach, clearance,
 /// window_back, window_front, inset, swing_speed, tracking_bandwidth and swing_floor, and with
-/// reactive_aware also min_step, max_step and level_tolerance; the rest are the scripted gait's.
+/// reactive_aware also min_step, max_step, level_tolerance and step_extension; the rest are the
+/// scripted gait's.
 /// Call reset() after the simulator is reset (it takes the heading), then command() before
 /// every physics step. The configuration is taken as given (validate() it).
 class ReactiveGait {
@@ -311,8 +314,19 @@ class ReactiveGait {
       double x = s.f[st].x() + c_.step_length;
       if (c_.reactive_aware) {
         double pitch = 0;
-        x = detail::level_foothold_x(h, cy_, sy_, x, y, s.f[st].x() + c_.min_step, s.f[st].x() + c_.max_step,
-                                     c_.level_tolerance, pitch);
+        const double hi = s.f[st].x() + c_.max_step;
+        x = detail::level_foothold_x(h, cy_, sy_, x, y, s.f[st].x() + c_.min_step, hi, c_.level_tolerance, pitch);
+        // (none level in range: with step_extension, the nearest level one a little further on)
+        if (c_.step_extension > 0 && detail::sole_ground_spread(h, cy_, sy_, x, y, pitch) > c_.level_tolerance) {
+          const int n = static_cast<int>(std::floor(c_.step_extension / detail::kSearchSpacing + 1e-9));
+          for (int i = 1; i <= n; ++i) {
+            const double xc = hi + i * detail::kSearchSpacing;
+            if (detail::sole_ground_spread(h, cy_, sy_, xc, y, pitch) <= c_.level_tolerance) {
+              x = xc;
+              break;
+            }
+          }
+        }
         // (and clear of an edge behind the sole: a foot put down short would land on it)
         const double lvl = ground_level(h, x, y);
         if (detail::heading_terrain_height(h, cy_, sy_, x + detail::kSoleBack - kEdgeClear, y) < lvl - kRiser &&

@@ -108,6 +108,13 @@ struct ScriptedGaitConfig {
   /// the foot is higher than the foothold. 0: off, the descent aims at the foothold's level
   /// wherever the foot is.
   double swing_floor = 0.02;
+  /// Reactive gait, reactive_aware: where no level foothold lies within [min_step, max_step] of
+  /// the stance foot, the search goes on up to this far beyond max_step before it settles for
+  /// the most level foothold in range (m). Before a riser the most level foothold in range is
+  /// one that straddles it, the toes on the tread's edge, from which the next step up tips the
+  /// robot back; a little more reach puts the foot on the tread instead. 0, the default: off
+  /// (the labels of the chains in docs/results.md).
+  double step_extension = 0.0;
 };
 
 inline Status validate(const ScriptedGaitConfig& c) {
@@ -134,6 +141,8 @@ inline Status validate(const ScriptedGaitConfig& c) {
     return make_error(ErrorCode::OutOfRange, "lift_wait", "in [0, 0.5)", std::to_string(c.lift_wait));
   if (!(c.swing_floor >= 0 && c.swing_floor < c.clearance))
     return make_error(ErrorCode::OutOfRange, "swing_floor", "in [0, clearance)", std::to_string(c.swing_floor));
+  if (!(c.step_extension >= 0 && c.step_extension <= 0.15))
+    return make_error(ErrorCode::OutOfRange, "step_extension", "in [0, 0.15]", std::to_string(c.step_extension));
   if (!(c.inset >= 0 && c.inset < c.step_width))
     return make_error(ErrorCode::OutOfRange, "inset", "in [0, step_width)", std::to_string(c.inset));
   return {};
@@ -164,7 +173,8 @@ inline Status set_gait_parameter(ScriptedGaitConfig& c, const std::string& name,
                                                     {"max_step", &c.max_step},
                                                     {"level_tolerance", &c.level_tolerance},
                                                     {"lift_wait", &c.lift_wait},
-                                                    {"swing_floor", &c.swing_floor}};
+                                                    {"swing_floor", &c.swing_floor},
+                                                    {"step_extension", &c.step_extension}};
   if (name == "reactive_aware") {
     if (value != 0 && value != 1) return make_error(ErrorCode::OutOfRange, "reactive_aware", "0 or 1", std::to_string(value));
     c.reactive_aware = value == 1;
