@@ -108,21 +108,19 @@ TEST_CASE("shooting labels: the held action whose step ends nearest the gait's, 
       CHECK(ct == doctest::Approx(cost_by_hand(sim, shooting.teacher(), robot, at)).epsilon(1e-9));
       CHECK(cs <= ct);
       cost_ratio.push_back(cs / ct);
-      // the cost's gradient by central differences, at either label
-      const double h = 1e-4;
-      double gs = 0, gt = 0;
-      for (Index j = 0; j < 12; ++j) {
-        Action p = as, m = as;
-        p(j) += h;
-        m(j) -= h;
-        gs += std::pow((shooting.shooting_cost(sim, robot, p) - shooting.shooting_cost(sim, robot, m)) / (2 * h), 2);
-        p = at;
-        m = at;
-        p(j) += h;
-        m(j) -= h;
-        gt += std::pow((shooting.shooting_cost(sim, robot, p) - shooting.shooting_cost(sim, robot, m)) / (2 * h), 2);
-      }
-      gradient_ratio.push_back(std::sqrt(gs / gt));
+      // the cost's gradient by central differences, at either label (its squared norm)
+      auto gradient_sq = [&](const Action& at_label) {
+        const double h = 1e-4;
+        double g2 = 0;
+        for (Index j = 0; j < 12; ++j) {
+          Action p = at_label, m = at_label;
+          p(j) += h;
+          m(j) -= h;
+          g2 += std::pow((shooting.shooting_cost(sim, robot, p) - shooting.shooting_cost(sim, robot, m)) / (2 * h), 2);
+        }
+        return g2;
+      };
+      gradient_ratio.push_back(std::sqrt(gradient_sq(as) / gradient_sq(at)));
     }
     o = task.step_with_commands(sim, a, [&](const KinematicHarness& h, JointCommand&) { shooting.observe(h); }, rng);
   }

@@ -48,9 +48,9 @@
 #include "cmoe/sim/scripted_gait.hpp"
 #include "cmoe/terrain/generators.hpp"
 
-#include <algorithm>   // clamp, max, min
+#include <algorithm>   // max, min
 #include <array>       // array
-#include <cmath>       // abs, asin, sqrt
+#include <cmath>       // abs, sqrt
 #include <functional>  // function
 #include <memory>      // shared_ptr
 #include <string>      // string
@@ -234,8 +234,7 @@ TerrainResult run_terrain(const BenchmarkConfig& c, const RobotDescription& robo
         if (!alive[k]) continue;
         if (s == handover_steps && s > 0 && !policy_acts) {  // (the state the controller left)
           const Eigen::Vector3d pg = projected_gravity_wxyz(sims[k].base_pose().quat_wxyz);
-          const double pitch = std::asin(std::clamp(pg.x(), -1.0, 1.0)), roll = std::asin(std::clamp(-pg.y(), -1.0, 1.0));
-          handover_tilt[g] = pg.z() > 0 ? kPi : std::max(std::abs(pitch), std::abs(roll));
+          handover_tilt[g] = pg.z() > 0 ? kPi : base_tilt(pg);  // (upside down: pi)
         }
         StepOutcome out;
         FeetTracker& ft = feet[g];

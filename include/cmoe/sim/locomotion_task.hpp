@@ -38,7 +38,7 @@
 #include "cmoe/terrain/generators.hpp"
 #include "cmoe/terrain/height_noise.hpp"
 
-#include <algorithm>  // clamp, fill
+#include <algorithm>  // clamp, fill, max
 #include <array>      // array
 #include <cmath>      // abs, asin, isfinite
 #include <string>       // string
@@ -156,6 +156,14 @@ struct EpisodeSpec {
   Index level = 0;
   double difficulty = 0;
 };
+
+/// The base's tilt as the termination reads it: the larger of |pitch| and |roll| (rad) from the
+/// gravity direction in the base frame.
+inline double base_tilt(const Eigen::Vector3d& projected_gravity) {
+  const double pitch = std::asin(std::clamp(projected_gravity.x(), -1.0, 1.0));
+  const double roll = std::asin(std::clamp(-projected_gravity.y(), -1.0, 1.0));
+  return std::max(std::abs(pitch), std::abs(roll));
+}
 
 /// Why an episode ended.
 enum class EpisodeEnd { None, IllegalContact, Tilt, FellIntoGap, TimeOut };
@@ -403,10 +411,9 @@ class LocomotionTask {
     out.reward = reward_.total;
     // terminations
     const Eigen::Vector3d& g = st_.projected_gravity;
-    const double pitch = std::asin(std::clamp(g.x(), -1.0, 1.0)), roll = std::asin(std::clamp(-g.y(), -1.0, 1.0));
     const bool upside_down = g.z() > 0;
     if (c_.termination.illegal_contact && st_.illegal_contacts > 0) out.end = EpisodeEnd::IllegalContact;
-    else if (upside_down || std::abs(pitch) > c_.termination.tilt_limit || std::abs(roll) > c_.termination.tilt_limit)
+    else if (upside_down || base_tilt(g) > c_.termination.tilt_limit)
       out.end = EpisodeEnd::Tilt;
     else if ((ep_.terrain == TerrainType::Gap || ep_.terrain == TerrainType::Mix1) &&
              st_.base_position.z() < spawn_ground_ + c_.termination.gap_fall_height)
